@@ -1,0 +1,238 @@
+"""Command-line interface: a thin shell over the public API.
+
+``airwayfsi run``, ``sweep``, ``fluid`` and ``init``. Bad input exits with status 2 and a message
+naming the field (nothing is written); a coupled solve that fails (no convergence, or closure)
+exits with status 3.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import typer
+from pydantic import ValidationError
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from . import __version__
+from .config import (
+    Config,
+    ConfigError,
+    FluidConfig,
+    config_from_dict,
+    example_toml,
+    load_config,
+    with_overrides,
+)
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Quasi-static airflow / soft-tissue interaction (hypopnea) simulations.")
+err_console = Console(stderr=True, soft_wrap=True)
+console = Console(soft_wrap=True)
+
+
+def _fail(message: str, code: int = 2) -> None:
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False, markup=True)
+    raise typer.Exit(code)
+
+
+def _parse_sets(sets: list[str] | None) -> dict[str, Any]:
+    import tomllib
+
+    out: dict[str, Any] = {}
+    for item in sets or []:
+        key, sep, raw = item.partition("=")
+        if not sep or "." not in key:
+            _fail(f"--set expects section.key=value, got {item!r}")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = raw
+    return out
+
+
+def _load(config: Path, sets: list[str] | None, extra: dict[str, Any] | None = None) -> Config:
+    try:
+        cfg = load_config(config)
+        overrides = {**_parse_sets(sets), **(extra or {})}
+        return with_overrides(cfg, overrides) if overrides else cfg
+    except ConfigError as err:
+        _fail(str(err))
+        raise  # unreachable
+
+
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", help="Override a parameter, e.g. --set material.youngs_modulus_Pa=5e4 (repeatable).")]
+OutOption = Annotated[Path, typer.Option("--out", "-o", help="Result directory (replaced).")]
+
+
+@app.command()
+def run(
+    config: Annotated[Path, typer.Argument(help="Case file (TOML).")],
+    out: OutOption = Path("results/run"),
+    set_: SetOption = None,
+    dp: Annotated[float | None, typer.Option("--dp", help="Pressure drop Δp (Pa).")] = None,
+) -> None:
+    """One coupled steady state: summary.json, profile.csv, solid.vtu and figures in OUT."""
+    from .cases import build_case
+    from .coupling import CouplingError
+    from .io import write_run
+
+    cfg = _load(config, set_, {"fluid.pressure_drop_Pa": dp} if dp is not None else None)
+    with console.status("meshing, assembling and factorising the solid"):
+        case = build_case(cfg)
+    t0 = time.perf_counter()
+    try:
+        sol = case.solve()
+    except CouplingError as err:
+        _fail(f"{err.outcome}: {err}", code=3)
+        raise
+    t_solve = time.perf_counter() - t0
+    state = case.solid_state(sol)
+    write_run(out, sol, cfg, case.solid, state, {
+        "timing_s": {**case.setup_seconds, "coupled_solve": t_solve},
+        "mesh": {"vertices": int(case.mesh.nvertices), "elements": int(case.mesh.nelements),
+                 "dofs": int(case.solid.ndofs)}})
+    console.print(
+        f"Δp = {sol.pressure_drop_Pa:g} Pa: converged in {sol.iterations} iterations; "
+        f"h_c {sol.constriction_height_rest_m * 1e3:.4f} → {sol.constriction_height_m * 1e3:.6f} "
+        f"mm (ratio {sol.constriction_height_m / sol.constriction_height_rest_m:.6f}); "
+        f"φ = {sol.fluid.flow_rate_m3_s * 1e3:.5g} L/s (rigid "
+        f"{sol.rigid.flow_rate_m3_s * 1e3:.5g} L/s)", highlight=False)
+    console.print(f"results written to {out}", highlight=False)
+
+
+@app.command()
+def sweep(
+    config: Annotated[Path, typer.Argument(help="Case file (TOML).")],
+    out: OutOption = Path("results/sweep"),
+    set_: SetOption = None,
+    dp_min: Annotated[float | None, typer.Option(help="First Δp (Pa).")] = None,
+    dp_max: Annotated[float | None, typer.Option(help="Last Δp (Pa).")] = None,
+    points: Annotated[int | None, typer.Option(help="Number of Δp values.")] = None,
+) -> None:
+    """The case over a range of Δp (config [study]), rigid and deformable: curve.csv, figures."""
+    from .cases import build_case
+    from .io import write_sweep
+    from .study import pressure_range
+
+    extra: dict[str, Any] = {}
+    if dp_min is not None:
+        extra["study.pressure_drop_min_Pa"] = dp_min
+    if dp_max is not None:
+        extra["study.pressure_drop_max_Pa"] = dp_max
+    if points is not None:
+        extra["study.points"] = points
+    cfg = _load(config, set_, extra)
+    st = cfg.study
+    dps = pressure_range(st.pressure_drop_min_Pa, st.pressure_drop_max_Pa, st.points)
+    with console.status("meshing, assembling and factorising the solid"):
+        case = build_case(cfg)
+        case.wall.use_compliance(expected_solves=8 * len(dps))
+    t0 = time.perf_counter()
+    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("{task.description}"), TimeElapsedColumn(),
+                  console=err_console) as progress:
+        task = progress.add_task("", total=len(dps))
+
+        def tick(pt: Any) -> None:
+            progress.update(task, advance=1,
+                            description=f"Δp = {pt.pressure_drop_Pa:g} Pa: {pt.outcome}")
+
+        result = case.sweep(dps, progress=tick)
+    t_sweep = time.perf_counter() - t0
+    write_sweep(out, result, cfg, {"timing_s": {**case.setup_seconds, "sweep": t_sweep}})
+    ok = sum(p.converged for p in result.points)
+    console.print(f"{ok}/{len(result.points)} points converged in {t_sweep:.2f} s", highlight=False)
+    for p in result.points:
+        if not p.converged:
+            console.print(f"  Δp = {p.pressure_drop_Pa:g} Pa: {p.outcome}: {p.message}",
+                          highlight=False)
+    console.print(f"results written to {out}", highlight=False)
+
+
+@app.command()
+def fluid(
+    profile: Annotated[Path, typer.Argument(help="Channel table, CSV with header x_m,h_m.")],
+    model: Annotated[Literal["bernoulli"], typer.Option(help="Fluid model.")] = "bernoulli",
+    dp: Annotated[float, typer.Option("--dp", help="Pressure drop Δp = p0 − ps (Pa).")] = 600.0,
+    width: Annotated[float, typer.Option("--width", help="Span width w (m).")] = 0.025,
+    c: Annotated[float, typer.Option("--c", help="Separation coefficient c ≥ 1.")] = 1.05,
+    rho: Annotated[float, typer.Option("--rho", help="Density (kg/m³).")] = 1.2,
+    mu: Annotated[float, typer.Option("--mu", help="Dynamic viscosity (Pa·s).")] = 1.8e-5,
+    viscous_loss: Annotated[bool, typer.Option(
+        "--viscous-loss/--no-viscous-loss", help="Add the Poiseuille loss.")] = False,
+    outlet_pressure: Annotated[float, typer.Option(help="ps (Pa, gauge).")] = 0.0,
+    out: OutOption = Path("results/fluid"),
+) -> None:
+    """The fluid model alone on a rigid channel (A0 = w·h of the first row)."""
+    from .fluid import Bernoulli, Channel
+    from .io import ProfileError, read_profile, write_fluid
+
+    names = {"pressure_drop_Pa": "--dp", "separation_coefficient": "--c",
+             "density_kg_m3": "--rho", "viscosity_Pa_s": "--mu",
+             "outlet_pressure_Pa": "--outlet-pressure"}
+    try:
+        fc = FluidConfig(model=model, pressure_drop_Pa=dp, separation_coefficient=c,
+                         density_kg_m3=rho, viscosity_Pa_s=mu, viscous_loss=viscous_loss,
+                         outlet_pressure_Pa=outlet_pressure)
+    except ValidationError as err:
+        msgs = [f"{names.get(str(e['loc'][0]), e['loc'][0])} (fluid.{e['loc'][0]}): {e['msg']} "
+                f"(got {e.get('input')!r})" for e in err.errors()]
+        _fail("invalid option: " + "; ".join(msgs))
+        raise
+    if not 0 < width <= 1.0:
+        _fail(f"invalid option: --width (geometry.width_m) must be in (0, 1] m, got {width!r}")
+    try:
+        x, h = read_profile(profile)
+    except ProfileError as err:
+        _fail(str(err))
+        raise
+    fm = Bernoulli(fc.separation_coefficient, fc.density_kg_m3, fc.viscosity_Pa_s, fc.viscous_loss)
+    try:
+        sol = fm.solve(Channel.from_profile(x, h, width), fc.pressure_drop_Pa,
+                       fc.outlet_pressure_Pa)
+    except ValueError as err:
+        _fail(str(err))
+        raise
+    write_fluid(out, sol, h, {"width_m": width, "inlet_area_m2": width * float(h[0]),
+                              "profile": str(profile), "fluid": fc.model_dump()})
+    sep = "none" if sol.separation_x_m is None else f"{sol.separation_x_m:.6g} m"
+    console.print(f"φ = {sol.flow_rate_m3_s:.6g} m³/s, constriction h = "
+                  f"{sol.constriction_height_m:.6g} m at x = {sol.constriction_x_m:.6g} m, "
+                  f"separation at {sep}", highlight=False)
+    console.print(f"results written to {out}", highlight=False)
+
+
+@app.command()
+def init(
+    case: Annotated[str, typer.Argument(help="Which example: invitro.")] = "invitro",
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="File to write "
+                                             "(default CASE.toml; '-' prints).")] = None,
+    force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
+) -> None:
+    """Write a commented example case file."""
+    try:
+        text = example_toml(case)
+    except ConfigError as err:
+        _fail(str(err))
+        raise
+    config_from_dict(__import__("tomllib").loads(text))  # the example must validate
+    if out is not None and str(out) == "-":
+        typer.echo(text, nl=False)
+        return
+    path = out or Path(f"{case}.toml")
+    if path.exists() and not force:
+        _fail(f"{path} exists; use --force to overwrite")
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+    console.print(f"wrote {path}", highlight=False)
+
+
+@app.command()
+def version() -> None:
+    """Print the package version."""
+    typer.echo(__version__)

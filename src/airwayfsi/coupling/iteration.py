@@ -1,0 +1,224 @@
+"""The quasi-static coupling loop: fluid → wall pressure → structure → new gap → …
+
+Each iteration::
+
+    h = h_rest − d_k                      # gap seen by the fluid
+    p, φ = fluid(h, Δp)                   # wall pressure and flow rate
+    d̃ = wall(p)                           # gap reduction under that pressure
+    r_k = d̃ − d_k                         # fixed-point residual
+    d_{k+1} = relaxation(d_k, r_k)        # Aitken or constant under-relaxation
+
+until ``‖r_k‖ / ‖d̃‖ < tol_displacement`` and ``|φ_k − φ_{k−1}| / φ_k < tol_flow_rate``. The
+returned state is ``d = d̃`` of the last iteration with the fluid solved once more on it, so the
+reported constriction height, pressure and flow rate belong to one consistent wall shape.
+
+A solve that does not converge raises :class:`ConvergenceError` with the residual history; a gap
+that closes (h ≤ 0 somewhere) raises :class:`ClosureError`. Neither returns a state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..fluid.base import Channel, FloatArray, FluidModel, FluidSolution
+from .relaxation import AitkenRelaxation, Relaxation
+from .wall import Wall
+
+
+class CouplingError(RuntimeError):
+    """A coupled solve that did not produce a steady state."""
+
+    outcome = "failed"
+
+    def __init__(self, message: str, pressure_drop_Pa: float, iterations: int,
+                 residuals: list[float]) -> None:
+        super().__init__(message)
+        self.pressure_drop_Pa = pressure_drop_Pa
+        self.iterations = iterations
+        self.residuals = list(residuals)
+
+
+class ConvergenceError(CouplingError):
+    """The fixed-point iteration did not reach its tolerance in the allowed iterations."""
+
+    outcome = "not-converged"
+
+
+class ClosureError(CouplingError):
+    """The wall reached the opposite wall (complete closure: apnea, not modelled yet)."""
+
+    outcome = "closure"
+
+    def __init__(self, message: str, pressure_drop_Pa: float, iterations: int,
+                 residuals: list[float], x_m: float) -> None:
+        super().__init__(message, pressure_drop_Pa, iterations, residuals)
+        self.x_m = x_m
+
+
+@dataclass(frozen=True)
+class CouplingSettings:
+    """Convergence control of the coupled solve.
+
+    Attributes
+    ----------
+    tolerance_displacement : float
+        Bound on the relative change of the wall displacement ``‖r‖ / ‖d‖`` (dimensionless).
+    tolerance_flow_rate : float
+        Bound on the relative change of the flow rate between iterations.
+    max_iterations : int
+        Iterations allowed before :class:`ConvergenceError`.
+    absolute_displacement_m : float
+        Floor (m) under ``‖d‖`` in the relative residual, for loads that barely move the wall.
+    """
+
+    tolerance_displacement: float = 1e-10
+    tolerance_flow_rate: float = 1e-12
+    max_iterations: int = 200
+    absolute_displacement_m: float = 1e-18
+
+    def __post_init__(self) -> None:
+        if not 0 < self.tolerance_displacement < 1:
+            raise ValueError("tolerance_displacement must be in (0, 1)")
+        if not 0 < self.tolerance_flow_rate < 1:
+            raise ValueError("tolerance_flow_rate must be in (0, 1)")
+        if self.max_iterations < 1:
+            raise ValueError("max_iterations must be >= 1")
+
+
+@dataclass(frozen=True)
+class CoupledSolution:
+    """A converged quasi-static steady state.
+
+    Attributes
+    ----------
+    pressure_drop_Pa : float
+        Imposed ``p0 − ps`` (Pa).
+    gap_m : (n,) array
+        Deformed gap ``h = h_rest − d`` (m) on the wall's grid.
+    displacement_m : (n,) array
+        Gap reduction ``d`` (m).
+    fluid : FluidSolution
+        Fluid solution on the deformed gap.
+    rigid : FluidSolution
+        Fluid solution on the gap at rest (the rigid-wall reference).
+    iterations : int
+        Coupling iterations used.
+    residuals : list of float
+        Relative displacement residual at each iteration.
+    strategy : str
+        Relaxation strategy used.
+    """
+
+    pressure_drop_Pa: float
+    x_m: FloatArray
+    h_rest_m: FloatArray
+    gap_m: FloatArray
+    displacement_m: FloatArray
+    fluid: FluidSolution
+    rigid: FluidSolution
+    iterations: int
+    residuals: list[float] = field(default_factory=list)
+    flow_rate_residuals: list[float] = field(default_factory=list)
+    strategy: str = "aitken"
+    converged: bool = True
+
+    @property
+    def constriction_height_m(self) -> float:
+        """Minimum deformed gap (m)."""
+        return self.fluid.constriction_height_m
+
+    @property
+    def constriction_height_rest_m(self) -> float:
+        """Minimum gap at rest (m)."""
+        return self.rigid.constriction_height_m
+
+
+def _channel(wall: Wall, gap: FloatArray) -> Channel:
+    return Channel(wall.x_m, gap, wall.width_m, wall.inlet_height_m)
+
+
+def solve_coupled(
+    wall: Wall,
+    fluid: FluidModel,
+    pressure_drop_Pa: float,
+    outlet_pressure_Pa: float = 0.0,
+    settings: CouplingSettings | None = None,
+    relaxation: Relaxation | None = None,
+    initial_displacement_m: FloatArray | None = None,
+) -> CoupledSolution:
+    """Iterate fluid and wall to a quasi-static steady state; see the module docstring.
+
+    Parameters
+    ----------
+    wall : Wall
+        The structure on the fluid grid.
+    fluid : FluidModel
+        The fluid model.
+    pressure_drop_Pa : float
+        ``Δp = p0 − ps`` (Pa).
+    outlet_pressure_Pa : float
+        ``ps`` (Pa, gauge).
+    settings : CouplingSettings, optional
+        Tolerances and iteration limit.
+    relaxation : Relaxation, optional
+        Update strategy (default Aitken from ω = 0.5); it is reset before use.
+    initial_displacement_m : (n,) array, optional
+        Starting gap reduction (m), e.g. a previous sweep point; default zero (rigid shape).
+
+    Raises
+    ------
+    ConvergenceError
+        If the tolerances are not met within ``settings.max_iterations``.
+    ClosureError
+        If the gap becomes ≤ 0 somewhere.
+    """
+    settings = settings or CouplingSettings()
+    relax = relaxation if relaxation is not None else AitkenRelaxation()
+    relax.reset()
+    h_rest = wall.h_rest_m
+    rigid = fluid.solve(_channel(wall, h_rest), pressure_drop_Pa, outlet_pressure_Pa)
+    d = (np.zeros_like(h_rest) if initial_displacement_m is None
+         else np.array(initial_displacement_m, dtype=float, copy=True))
+    residuals: list[float] = []
+    phi_residuals: list[float] = []
+    phi_prev: float | None = None
+    for k in range(1, settings.max_iterations + 1):
+        gap = h_rest - d
+        if np.any(gap <= 0):
+            i = int(np.argmin(gap))
+            raise ClosureError(
+                f"closure at Δp = {pressure_drop_Pa:.6g} Pa: the wall reached the opposite wall "
+                f"at x = {wall.x_m[i]:.6g} m (gap {gap[i]:.3g} m) in iteration {k}; contact is "
+                "not modelled", pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
+        sol = fluid.solve(_channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa)
+        d_new = wall.displacement(sol.pressure_Pa)
+        r = d_new - d
+        res = float(np.linalg.norm(r) / max(np.linalg.norm(d_new),
+                                            settings.absolute_displacement_m * np.sqrt(r.size)))
+        phi = sol.flow_rate_m3_s
+        res_phi = (abs(phi - phi_prev) / phi if (phi_prev is not None and phi > 0)
+                   else (0.0 if phi == 0 and phi_prev is not None else 1.0))
+        residuals.append(res)
+        phi_residuals.append(res_phi)
+        phi_prev = phi
+        if res < settings.tolerance_displacement and res_phi < settings.tolerance_flow_rate:
+            gap = h_rest - d_new
+            if np.any(gap <= 0):
+                i = int(np.argmin(gap))
+                raise ClosureError(
+                    f"closure at Δp = {pressure_drop_Pa:.6g} Pa at x = {wall.x_m[i]:.6g} m",
+                    pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
+            final = fluid.solve(_channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa)
+            return CoupledSolution(
+                pressure_drop_Pa=float(pressure_drop_Pa), x_m=wall.x_m, h_rest_m=h_rest,
+                gap_m=gap, displacement_m=d_new, fluid=final, rigid=rigid, iterations=k,
+                residuals=residuals, flow_rate_residuals=phi_residuals, strategy=relax.name)
+        d = relax.update(d, r)
+    raise ConvergenceError(
+        f"coupling did not converge at Δp = {pressure_drop_Pa:.6g} Pa in "
+        f"{settings.max_iterations} iterations: relative displacement change {residuals[-1]:.3g} "
+        f"(tolerance {settings.tolerance_displacement:.3g}), flow-rate change "
+        f"{phi_residuals[-1]:.3g} (tolerance {settings.tolerance_flow_rate:.3g})",
+        pressure_drop_Pa, settings.max_iterations, residuals)

@@ -1,0 +1,169 @@
+r"""Walls: what the coupling needs from a structure.
+
+A wall lives on the fluid grid ``x_i``: it knows the gap at rest ``h_rest(x_i)`` and answers the
+question "given the wall pressure ``p(x_i)``, how much does the gap close?" with the gap
+reduction ``d(x_i)`` (m), so the deformed gap is ``h = h_rest − d``.
+
+:class:`FEWall` is a finite-element solid whose deforming surface lies under a rigid flat
+opposite wall. A wetted point at rest ``(x_i, y_i)`` moves by ``u = (u_x, u_y)``; to first order
+(small deformations) the surface height at the fixed station ``x_i`` changes by
+``u_y − y'(x_i) u_x``, so
+
+.. math::  d_i = u_y(x_i, y_i) - y'(x_i)\, u_x(x_i, y_i).
+
+Because the solid is linear, ``d = C p`` with a dense compliance matrix ``C = S K^{-1} G`` that
+is built once per mesh from the stored factorisation (one solve per grid node); a coupling
+iteration then costs one small dense product. ``operator="direct"`` does a sparse solve per call
+instead (the plain partitioned approach, kept for verification).
+
+:class:`WinklerWall` is a bed of independent springs, ``d = −(p − p_ref)/k``: a manufactured
+structure whose coupled steady state with Bernoulli flow is known independently.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..fluid.base import FloatArray
+from ..solid import LinearElasticSolid, SolidState
+
+
+class Wall(Protocol):
+    """A deformable wall seen on the fluid grid."""
+
+    x_m: FloatArray
+    h_rest_m: FloatArray
+    width_m: float
+    inlet_height_m: float
+
+    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
+        """Gap reduction ``d`` (m), shape (n,), for the wall pressure (Pa), shape (n,)."""
+        ...
+
+
+@dataclass(frozen=True)
+class WinklerWall:
+    """Spring-bed wall: ``d(x) = −(p(x) − p_ref) / k``; suction (p < p_ref) narrows the gap.
+
+    Attributes
+    ----------
+    x_m, h_rest_m : (n,) arrays
+        Grid (m) and gap at rest (m).
+    stiffness_Pa_m : float
+        Spring stiffness k (Pa/m).
+    width_m, inlet_height_m : float
+        Span width and inlet height (m) of the channel.
+    reference_pressure_Pa : float
+        Pressure at which the springs are unloaded (Pa).
+    """
+
+    x_m: FloatArray
+    h_rest_m: FloatArray
+    stiffness_Pa_m: float
+    width_m: float
+    inlet_height_m: float
+    reference_pressure_Pa: float = 0.0
+
+    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
+        """``−(p − p_ref)/k`` (m)."""
+        return -(np.asarray(pressure_Pa) - self.reference_pressure_Pa) / self.stiffness_Pa_m
+
+
+class FEWall:
+    """A linear elastic solid whose wetted surface faces a rigid flat wall.
+
+    Parameters
+    ----------
+    solid : LinearElasticSolid
+        Assembled and factorised solid.
+    boundary : str
+        Name of the wetted boundary of the mesh.
+    opposite_wall_y_m : float
+        Height of the rigid opposite wall (m); ``h_rest = opposite_wall_y_m − y``.
+    slope : callable
+        ``y'(x)`` of the wetted surface at rest, for the first-order gap change.
+    x_range_m : (float, float)
+        Stations of the wetted surface used as the fluid grid (the surface's displacement-basis
+        nodes with ``x_range_m[0] ≤ x ≤ x_range_m[1]``). Outside it the pressure is extended as a
+        constant.
+    width_m, inlet_height_m : float
+        Span width and inlet height of the channel (m).
+    operator : "auto", "compliance" or "direct"
+        ``"compliance"`` builds the dense compliance matrix at once; ``"direct"`` solves the sparse
+        system at every call; ``"auto"`` solves directly until :meth:`use_compliance` is called
+        (a sweep does, when it expects more solves than there are grid nodes).
+    """
+
+    def __init__(
+        self,
+        solid: LinearElasticSolid,
+        boundary: str,
+        opposite_wall_y_m: float,
+        slope: Callable[[FloatArray], FloatArray],
+        x_range_m: tuple[float, float],
+        width_m: float,
+        inlet_height_m: float,
+        operator: Literal["auto", "compliance", "direct"] = "auto",
+    ) -> None:
+        points, dofs_x, dofs_y = solid.boundary_nodes(boundary)
+        keep = (points[0] >= x_range_m[0]) & (points[0] <= x_range_m[1])
+        order = np.argsort(points[0, keep])
+        pts = points[:, keep][:, order]
+        if pts.shape[1] < 3 or np.any(np.diff(pts[0]) <= 0):
+            raise ValueError("the wetted surface must be a graph y(x) with ≥ 3 nodes in x_range_m")
+        self.solid = solid
+        self.boundary = boundary
+        self.x_m: FloatArray = pts[0].copy()
+        self.y_rest_m: FloatArray = pts[1].copy()
+        self.h_rest_m: FloatArray = opposite_wall_y_m - self.y_rest_m
+        self.width_m = width_m
+        self.inlet_height_m = inlet_height_m
+        self.opposite_wall_y_m = opposite_wall_y_m
+        n = self.x_m.size
+        slopes = np.asarray(slope(self.x_m), dtype=float)
+        rows = np.concatenate([np.arange(n), np.arange(n)])
+        cols = np.concatenate([dofs_y[keep][order], dofs_x[keep][order]])
+        vals = np.concatenate([np.ones(n), -slopes])
+        self.sampling = sp.csr_matrix((vals, (rows, cols)), shape=(n, solid.ndofs_u))
+        self.load_operator = solid.boundary_pressure_operator(boundary, self.x_m).tocsc()
+        self.operator = operator
+        self.solves = 0
+        self._compliance: FloatArray | None = None
+        if operator == "compliance":
+            self._compliance = self.compliance_matrix()
+        elif operator not in ("direct", "auto"):
+            raise ValueError(
+                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
+
+    def use_compliance(self, expected_solves: int | None = None) -> bool:
+        """Build the compliance matrix now if allowed and worth it; True if it is in use.
+
+        With ``operator="auto"`` it is built when ``expected_solves`` exceeds the number of grid
+        nodes (one solve per node builds it); ``"compliance"`` always has it, ``"direct"`` never.
+        """
+        if self._compliance is None and self.operator == "auto" and (
+                expected_solves is None or expected_solves > self.x_m.size):
+            self._compliance = self.compliance_matrix()
+        return self._compliance is not None
+
+    def compliance_matrix(self) -> FloatArray:
+        """Dense ``C`` (m/Pa), shape (n, n): ``d = C p``; one factorised solve per column."""
+        u = self.solid.solve_many(self.load_operator.toarray())
+        self.solves += self.x_m.size
+        return np.asarray(self.sampling @ u)
+
+    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
+        """Gap reduction ``d`` (m) for the wall pressure (Pa) on the grid."""
+        if self._compliance is not None:
+            return self._compliance @ pressure_Pa
+        return np.asarray(self.sampling @ self.state(pressure_Pa).displacement)
+
+    def state(self, pressure_Pa: FloatArray) -> SolidState:
+        """The full solid state (displacement and solid pressure fields) for a wall pressure."""
+        self.solves += 1
+        return self.solid.solve(self.load_operator @ pressure_Pa)

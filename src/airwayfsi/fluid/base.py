@@ -1,0 +1,134 @@
+"""The interface every fluid model implements.
+
+A fluid model maps a channel (a gap ``h(x)`` along a streamwise coordinate ``x``, a span width
+``w`` and an inlet area ``A0``) and a pressure drop ``Δp = p0 − ps`` to the wall pressure
+``p(x)`` and the volume flow rate ``φ``. Models are small frozen dataclasses holding their
+parameters; ``solve`` is pure (arrays in, a :class:`FluidSolution` out).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Channel:
+    """A rigid 2D channel seen by a reduced fluid model.
+
+    Attributes
+    ----------
+    x_m : (n,) array
+        Streamwise stations (m), strictly increasing; the first is the inlet.
+    h_m : (n,) array
+        Gap (channel height) at each station (m), > 0.
+    width_m : float
+        Span width w (m); the cross-section area is ``A = w·h``.
+    inlet_height_m : float
+        Height of the upstream reservoir channel H0 (m); the inlet area is ``A0 = w·H0``.
+        Defaults to ``h_m[0]`` when built with :meth:`from_profile`.
+    """
+
+    x_m: FloatArray
+    h_m: FloatArray
+    width_m: float
+    inlet_height_m: float
+
+    def __post_init__(self) -> None:
+        x = np.asarray(self.x_m, dtype=float)
+        h = np.asarray(self.h_m, dtype=float)
+        if x.ndim != 1 or h.shape != x.shape:
+            raise ValueError(
+                f"x_m and h_m must be 1D arrays of one length, got {x.shape} and {h.shape}")
+        if x.size < 3:
+            raise ValueError(f"a channel needs at least 3 stations, got {x.size}")
+        if not np.all(np.isfinite(x)) or not np.all(np.isfinite(h)):
+            raise ValueError("x_m and h_m must be finite")
+        if np.any(np.diff(x) <= 0):
+            i = int(np.argmax(np.diff(x) <= 0))
+            raise ValueError(f"x_m must be strictly increasing (station {i + 1}: {x[i + 1]!r} m)")
+        if np.any(h <= 0):
+            i = int(np.argmax(h <= 0))
+            raise ValueError(
+                f"h_m must be > 0 everywhere (station {i}: x = {x[i]!r} m, h = {h[i]!r} m)")
+        if not self.width_m > 0:
+            raise ValueError(f"width_m must be > 0, got {self.width_m!r}")
+        if not self.inlet_height_m > 0:
+            raise ValueError(f"inlet_height_m must be > 0, got {self.inlet_height_m!r}")
+        object.__setattr__(self, "x_m", x)
+        object.__setattr__(self, "h_m", h)
+
+    @classmethod
+    def from_profile(
+        cls, x_m: FloatArray, h_m: FloatArray, width_m: float, inlet_height_m: float | None = None
+    ) -> Channel:
+        """A channel whose inlet area is that of its first station unless given."""
+        h = np.asarray(h_m, dtype=float)
+        return cls(np.asarray(x_m, dtype=float), h, width_m,
+                   float(h[0]) if inlet_height_m is None else inlet_height_m)
+
+    @property
+    def area_m2(self) -> FloatArray:
+        """Cross-section area ``A(x) = w·h(x)`` (m²), shape (n,)."""
+        return self.width_m * self.h_m
+
+    @property
+    def inlet_area_m2(self) -> float:
+        """Inlet area ``A0 = w·H0`` (m²)."""
+        return self.width_m * self.inlet_height_m
+
+
+@dataclass(frozen=True)
+class FluidSolution:
+    """Result of a fluid model on one channel.
+
+    Attributes
+    ----------
+    x_m : (n,) array
+        Stations (m), as in the channel.
+    pressure_Pa : (n,) array
+        Wall pressure (Pa, gauge) at the stations.
+    flow_rate_m3_s : float
+        Volume flow rate through the full width (m³/s).
+    constriction_x_m, constriction_height_m : float
+        Position (m) and gap (m) of the minimum area.
+    separation_x_m : float or None
+        Where the jet separates (m), interpolated between stations; None if it does not.
+    pressure_drop_Pa : float
+        The imposed ``p0 − ps`` (Pa).
+    model : str
+        Name of the model that produced the solution.
+    extras : dict
+        Model-specific scalars (documented by each model).
+    """
+
+    x_m: FloatArray
+    pressure_Pa: FloatArray
+    flow_rate_m3_s: float
+    constriction_x_m: float
+    constriction_height_m: float
+    separation_x_m: float | None
+    pressure_drop_Pa: float
+    model: str
+    extras: dict[str, float] = field(default_factory=dict)
+
+
+@runtime_checkable
+class FluidModel(Protocol):
+    """What the coupling needs from a fluid model."""
+
+    @property
+    def name(self) -> str:
+        """Model name, recorded with results."""
+        ...
+
+    def solve(
+        self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
+    ) -> FluidSolution:
+        """Wall pressure and flow rate for the imposed ``Δp = p0 − ps`` (Pa)."""
+        ...

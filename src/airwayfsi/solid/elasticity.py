@@ -1,0 +1,561 @@
+r"""Linear elastic wall in plane strain (small deformations, SI units).
+
+The wall is a 2D cross-section in plane strain.  Stress and strain are
+
+.. math::
+
+    \varepsilon(u) = \tfrac12(\nabla u + \nabla u^T), \qquad
+    \sigma(u) = 2\mu\,\varepsilon(u) + \lambda\,(\nabla\cdot u)\,I ,
+
+with the Lamé parameters :math:`\lambda, \mu` (Pa) obtained from Young's modulus
+:math:`E` (Pa) and Poisson's ratio :math:`\nu`.  Equilibrium
+:math:`-\nabla\cdot\sigma = 0` is solved with :math:`u = 0` on clamped
+boundaries, one displacement component fixed on roller boundaries and a
+traction :math:`t = -p\,n` on loaded boundaries (``n`` the outward unit normal of
+the solid, ``p`` a pressure in Pa, positive pressure pushes into the solid).
+
+Three discretisations are available (scikit-fem, triangles):
+
+``"taylor-hood"``
+    Mixed u–p form, vector P2 displacement and continuous P1 pressure
+    :math:`p = -\lambda\,\nabla\cdot u` (Pa).  Find ``(u, p)`` with
+
+    .. math::
+
+        \int 2\mu\,\varepsilon(u):\varepsilon(v) - \int p\,\nabla\cdot v
+            &= \ell(v), \\
+        -\int q\,\nabla\cdot u - \int \frac{p\,q}{\lambda} &= 0 ,
+
+    a symmetric saddle-point system that stays accurate as
+    :math:`\nu \to 0.5` (no volumetric locking).  Requires :math:`\nu \neq 0`.
+``"p2"``, ``"p1"``
+    Displacement-only standard form
+    :math:`\int \sigma(u):\varepsilon(v) = \ell(v)`; these lock as
+    :math:`\nu \to 0.5` and are kept to document that.
+
+The geometry mapping follows the mesh: on a :class:`skfem.MeshTri2` (quadratic,
+curved triangles) the P2 basis is isoparametric.
+
+The stiffness matrix is assembled, condensed (Dirichlet dofs removed),
+symmetrically equilibrated and LU-factorised (SuperLU via
+:func:`scipy.sparse.linalg.splu`) once, in the constructor; every solve reuses
+that factorisation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, get_args
+
+import numpy as np
+import scipy.sparse as sp
+import skfem
+from scipy.sparse.linalg import SuperLU, splu
+from skfem.helpers import ddot, div, dot, sym_grad
+
+__all__ = [
+    "ElasticMaterial",
+    "ElementKind",
+    "LinearElasticSolid",
+    "SolidState",
+    "lame_parameters",
+]
+
+ElementKind = Literal["taylor-hood", "p2", "p1"]
+PressureFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+#: Quadrature order of the facet bases used for loads (exact for degree-6 polynomials).
+FACET_INTORDER = 6
+
+
+def lame_parameters(youngs_modulus_Pa: float, poisson_ratio: float) -> tuple[float, float]:
+    r"""Lamé parameters from Young's modulus and Poisson's ratio (plane strain / 3D).
+
+    .. math::
+
+        \lambda = \frac{E\nu}{(1+\nu)(1-2\nu)}, \qquad \mu = \frac{E}{2(1+\nu)} .
+
+    Parameters
+    ----------
+    youngs_modulus_Pa
+        Young's modulus :math:`E` (Pa).
+    poisson_ratio
+        Poisson's ratio :math:`\nu` (-), :math:`-1 < \nu < 0.5`.
+
+    Returns
+    -------
+    tuple of float
+        ``(lambda, mu)`` in Pa.
+    """
+    E, nu = float(youngs_modulus_Pa), float(poisson_ratio)
+    return E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
+
+
+@dataclass(frozen=True)
+class ElasticMaterial:
+    """Isotropic linear elastic material.
+
+    Parameters
+    ----------
+    youngs_modulus_Pa
+        Young's modulus ``E`` (Pa), ``E > 0``.
+    poisson_ratio
+        Poisson's ratio ``nu`` (-), ``-1 < nu < 0.5``.
+
+    Raises
+    ------
+    ValueError
+        If a field is outside its allowed range (the message names the field).
+    """
+
+    youngs_modulus_Pa: float
+    poisson_ratio: float
+
+    def __post_init__(self) -> None:
+        E, nu = self.youngs_modulus_Pa, self.poisson_ratio
+        if not (np.isfinite(E) and E > 0.0):
+            raise ValueError(f"youngs_modulus_Pa must be finite and > 0 (Pa), got {E!r}")
+        if not (np.isfinite(nu) and -1.0 < nu < 0.5):
+            raise ValueError(f"poisson_ratio must satisfy -1 < poisson_ratio < 0.5, got {nu!r}")
+
+    @property
+    def lame_lambda_Pa(self) -> float:
+        """First Lamé parameter ``lambda`` (Pa)."""
+        return lame_parameters(self.youngs_modulus_Pa, self.poisson_ratio)[0]
+
+    @property
+    def shear_modulus_Pa(self) -> float:
+        """Shear modulus ``mu`` (second Lamé parameter, Pa)."""
+        return lame_parameters(self.youngs_modulus_Pa, self.poisson_ratio)[1]
+
+
+@dataclass(frozen=True)
+class SolidState:
+    """Solution of :meth:`LinearElasticSolid.solve`.
+
+    Attributes
+    ----------
+    displacement
+        Dofs of the vector displacement basis ``basis_u`` (m), shape ``(ndofs_u,)``.
+    pressure
+        Dofs of the P1 solid-pressure field ``p = -lambda div u`` (Pa), shape
+        ``(ndofs - ndofs_u,)``; Taylor-Hood only, ``None`` for ``"p1"``/``"p2"``.
+    """
+
+    displacement: np.ndarray
+    pressure: np.ndarray | None
+
+
+# --------------------------------------------------------------------------- weak forms
+
+
+def elasticity_form(lam: float, mu: float) -> skfem.BilinearForm:
+    r"""Displacement-only form :math:`\int 2\mu\,\varepsilon(u):\varepsilon(v)
+    + \lambda\,(\nabla\cdot u)(\nabla\cdot v)` (Pa, multiplied by area)."""
+
+    @skfem.BilinearForm
+    def form(u: Any, v: Any, w: Any) -> Any:
+        return 2.0 * mu * ddot(sym_grad(u), sym_grad(v)) + lam * div(u) * div(v)
+
+    return form
+
+
+def deviatoric_form(mu: float) -> skfem.BilinearForm:
+    r"""Form :math:`\int 2\mu\,\varepsilon(u):\varepsilon(v)` of the mixed system."""
+
+    @skfem.BilinearForm
+    def form(u: Any, v: Any, w: Any) -> Any:
+        return 2.0 * mu * ddot(sym_grad(u), sym_grad(v))
+
+    return form
+
+
+@skfem.BilinearForm
+def negative_divergence_form(u: Any, q: Any, w: Any) -> Any:
+    r"""Coupling form :math:`-\int q\,\nabla\cdot u` (trial ``u``, test ``q``)."""
+    return -q * div(u)
+
+
+def compliance_form(lam: float) -> skfem.BilinearForm:
+    r"""Pressure block :math:`-\int p\,q/\lambda` of the mixed system."""
+
+    @skfem.BilinearForm
+    def form(p: Any, q: Any, w: Any) -> Any:
+        return -p * q / lam
+
+    return form
+
+
+@skfem.LinearForm
+def pressure_traction_form(v: Any, w: Any) -> Any:
+    r"""Work of the traction :math:`t = -p\,n`: :math:`\int_\Gamma -p\,n\cdot v\,ds`.
+
+    Needs the extra parameter ``p`` (Pa) at facet quadrature points.
+    """
+    return -w.p * dot(w.n, v)
+
+
+@skfem.BilinearForm
+def _mass_form(u: Any, v: Any, w: Any) -> Any:
+    return u * v
+
+
+def _pressure_projection_form(lam: float) -> skfem.LinearForm:
+    @skfem.LinearForm
+    def form(q: Any, w: Any) -> Any:
+        return -lam * div(w.u) * q
+
+    return form
+
+
+def hat_weights(x: np.ndarray, x_nodes: np.ndarray) -> sp.csr_matrix:
+    """Matrix ``H`` with ``H @ p_nodes == np.interp(x, x_nodes, p_nodes)``.
+
+    Piecewise-linear interpolation in ``x``, constant beyond the end nodes.
+
+    Parameters
+    ----------
+    x
+        Evaluation abscissae, shape ``(n,)``.
+    x_nodes
+        Strictly increasing node abscissae, shape ``(m,)``, ``m >= 1``.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        Shape ``(n, m)``, at most two non-zeros per row (row sums are 1).
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    m = x_nodes.size
+    rows = np.arange(x.size)
+    if m == 1:
+        return sp.csr_matrix((np.ones(x.size), (rows, np.zeros(x.size, int))), shape=(x.size, 1))
+    k = np.clip(np.searchsorted(x_nodes, x, side="right") - 1, 0, m - 2)
+    t = np.clip((x - x_nodes[k]) / (x_nodes[k + 1] - x_nodes[k]), 0.0, 1.0)
+    data = np.concatenate((1.0 - t, t))
+    return sp.csr_matrix(
+        (data, (np.concatenate((rows, rows)), np.concatenate((k, k + 1)))), shape=(x.size, m)
+    )
+
+
+# --------------------------------------------------------------------------- solver
+
+
+class LinearElasticSolid:
+    """Plane-strain linear elastic solid, assembled and factorised once.
+
+    Parameters
+    ----------
+    mesh
+        Triangular mesh (:class:`skfem.MeshTri1`, or :class:`skfem.MeshTri2` for
+        curved isoparametric geometry), coordinates in m, with named boundaries.
+    material
+        Elastic material.
+    clamped
+        Names of boundaries (keys of ``mesh.boundaries``) on which ``u = 0``.
+    element
+        ``"taylor-hood"`` (default, P2/P1 mixed u–p), ``"p2"`` or ``"p1"``
+        (displacement only; these lock as ``nu -> 0.5``).
+    roller
+        Optional mapping boundary name -> displacement component (0 for ``u_x``,
+        1 for ``u_y``) fixed to zero there, e.g. symmetry planes
+        ``{"bottom": 1, "left": 0}``.  The other component is free (no shear
+        traction).  The constraints must remove the rigid-body modes, otherwise
+        the factorisation fails.
+
+    Attributes
+    ----------
+    ndofs : int
+        Total number of unknowns (displacement plus, for Taylor-Hood, pressure).
+    ndofs_u : int
+        Number of displacement dofs; they come first in full-length vectors.
+    basis_u : skfem.CellBasis
+        Vector displacement basis.
+    basis_p : skfem.CellBasis or None
+        P1 pressure basis (Taylor-Hood), else ``None``.
+    dirichlet_dofs : numpy.ndarray
+        Constrained dof indices (into the full system).
+    n_factorizations : int
+        Number of LU factorisations performed (1 after construction).
+
+    Raises
+    ------
+    ValueError
+        Unknown boundary name (the message lists the available ones), bad
+        ``element`` or roller component, or ``nu == 0`` with Taylor-Hood.
+    TypeError
+        If ``mesh`` is not a triangular mesh.
+    """
+
+    def __init__(
+        self,
+        mesh: skfem.Mesh,
+        material: ElasticMaterial,
+        clamped: Sequence[str],
+        element: ElementKind = "taylor-hood",
+        roller: Mapping[str, int] | None = None,
+    ) -> None:
+        if not isinstance(mesh, skfem.MeshTri1):
+            raise TypeError(f"mesh must be a skfem.MeshTri1 or MeshTri2, got {type(mesh).__name__}")
+        if element not in get_args(ElementKind):
+            raise ValueError(f"element must be one of {get_args(ElementKind)}, got {element!r}")
+        if isinstance(clamped, str):
+            clamped = [clamped]
+        roller = {} if roller is None else dict(roller)
+        self.mesh = mesh
+        self.material = material
+        self.element: ElementKind = element
+        for name in [*clamped, *roller]:
+            self._facets(name)
+        for name, comp in roller.items():
+            if comp not in (0, 1):
+                raise ValueError(f"roller[{name!r}] must be 0 (u_x) or 1 (u_y), got {comp!r}")
+
+        lam, mu = material.lame_lambda_Pa, material.shear_modulus_Pa
+        scalar = skfem.ElementTriP1() if element == "p1" else skfem.ElementTriP2()
+        self._elem_u = skfem.ElementVector(scalar)
+        self.basis_u = skfem.CellBasis(mesh, self._elem_u)
+        self.basis_p: skfem.CellBasis | None = None
+        if element == "taylor-hood":
+            if lam == 0.0:
+                raise ValueError("poisson_ratio must be != 0 for element='taylor-hood' (1/lambda)")
+            self.basis_p = self.basis_u.with_element(skfem.ElementTriP1())
+            A = deviatoric_form(mu).assemble(self.basis_u)
+            B = negative_divergence_form.assemble(self.basis_u, self.basis_p)
+            C = compliance_form(lam).assemble(self.basis_p)
+            K = sp.bmat([[A, B.T], [B, C]], format="csr")
+        else:
+            K = elasticity_form(lam, mu).assemble(self.basis_u).tocsr()
+        self.ndofs_u: int = int(self.basis_u.N)
+        self.ndofs: int = int(K.shape[0])
+
+        fixed = [self.basis_u.get_dofs(self._facets(n)).flatten() for n in clamped]
+        fixed += [
+            self.basis_u.get_dofs(self._facets(n)).keep([f"u^{c + 1}"]).flatten()
+            for n, c in roller.items()
+        ]
+        self.dirichlet_dofs = np.unique(np.concatenate([np.zeros(0, dtype=np.int64), *fixed]))
+        self._free = np.setdiff1d(np.arange(self.ndofs), self.dirichlet_dofs)
+        self.stiffness = K
+        self.n_factorizations = 0
+        self._lu = self._factorise(K)
+        self._facet_bases: dict[str, skfem.FacetBasis] = {}
+        self._p1_projection: tuple[skfem.CellBasis, SuperLU] | None = None
+
+    # ------------------------------------------------------------------ internals
+
+    def _facets(self, name: str) -> np.ndarray:
+        boundaries = self.mesh.boundaries or {}
+        if name not in boundaries:
+            available = ", ".join(sorted(boundaries)) or "none"
+            raise ValueError(f"unknown boundary {name!r}; available boundaries: {available}")
+        return np.asarray(boundaries[name])
+
+    def _factorise(self, K: sp.csr_matrix) -> SuperLU:
+        # Symmetric diagonal equilibration D K_II D, d_i = 1/sqrt(max_j |K_ij|): in SI units
+        # the displacement, coupling and compliance blocks differ by ~20 orders of magnitude
+        # (mu ~ 1e3 Pa, h ~ 1e-4 m, h^2/lambda ~ 1e-16), which costs SuperLU several digits.
+        free = self._free
+        K_ii = K[free][:, free].tocsr()
+        row_max = np.asarray(abs(K_ii).max(axis=1).todense()).ravel()
+        self._scale = 1.0 / np.sqrt(np.where(row_max > 0.0, row_max, 1.0))
+        D = sp.diags(self._scale)
+        self.n_factorizations += 1
+        return splu((D @ K_ii @ D).tocsc())
+
+    def _facet_basis(self, boundary: str) -> skfem.FacetBasis:
+        if boundary not in self._facet_bases:
+            self._facet_bases[boundary] = skfem.FacetBasis(
+                self.mesh, self._elem_u, facets=self._facets(boundary), intorder=FACET_INTORDER
+            )
+        return self._facet_bases[boundary]
+
+    def _full(self, load_u: np.ndarray) -> np.ndarray:
+        out = np.zeros((self.ndofs,) + load_u.shape[1:])
+        out[: self.ndofs_u] = load_u
+        return out
+
+    def _check_load(self, load: np.ndarray, ndim: int) -> np.ndarray:
+        load = np.asarray(load, dtype=float)
+        if load.ndim != ndim or load.shape[0] != self.ndofs:
+            want = "(ndofs,)" if ndim == 1 else "(ndofs, k)"
+            raise ValueError(f"load must have shape {want} with ndofs={self.ndofs}, got {load.shape}")
+        return load
+
+    def _solve_full(self, load: np.ndarray) -> np.ndarray:
+        x = np.zeros(load.shape)
+        d = self._scale if load.ndim == 1 else self._scale[:, None]
+        x[self._free] = d * self._lu.solve(np.ascontiguousarray(d * load[self._free]))
+        return x
+
+    # ------------------------------------------------------------------ solving
+
+    def solve(self, load: np.ndarray) -> SolidState:
+        """Solve ``K x = load`` with the stored factorisation.
+
+        Parameters
+        ----------
+        load
+            Consistent nodal load (N per m of out-of-plane depth, i.e. N/m),
+            shape ``(ndofs,)``, e.g. from :meth:`pressure_load`.  Pressure rows
+            (Taylor-Hood) are the right-hand side of the constraint equation and
+            should be zero.  Entries at constrained dofs are ignored.  For
+            several right-hand sides use :meth:`solve_many`.
+
+        Returns
+        -------
+        SolidState
+            Displacement (m) and, for Taylor-Hood, solid pressure (Pa).
+        """
+        x = self._solve_full(self._check_load(load, 1))
+        pressure = x[self.ndofs_u :] if self.basis_p is not None else None
+        return SolidState(displacement=x[: self.ndofs_u], pressure=pressure)
+
+    def solve_many(self, loads: np.ndarray) -> np.ndarray:
+        """Solve for ``k`` right-hand sides at once (one factorisation).
+
+        Parameters
+        ----------
+        loads
+            Load vectors as columns, shape ``(ndofs, k)`` (see :meth:`solve`).
+
+        Returns
+        -------
+        numpy.ndarray
+            Displacement dofs (m), shape ``(ndofs_u, k)``; column ``j`` equals
+            ``solve(loads[:, j]).displacement``.
+        """
+        return self._solve_full(self._check_load(loads, 2))[: self.ndofs_u]
+
+    # ------------------------------------------------------------------ loads
+
+    def pressure_load(self, boundary: str, pressure: PressureFunction) -> np.ndarray:
+        r"""Consistent load vector of the traction :math:`t = -p(x, y)\,n`.
+
+        .. math:: f_i = \int_\Gamma -p\,n\cdot\phi_i\,ds
+
+        with ``n`` the outward unit normal of the solid; the integral uses a
+        :class:`skfem.FacetBasis` on ``boundary`` (same element and geometry
+        mapping, quadrature order :data:`FACET_INTORDER`).
+
+        Parameters
+        ----------
+        boundary
+            Name of the loaded boundary.
+        pressure
+            ``p(x, y)`` (Pa) evaluated at facet quadrature points; receives two
+            arrays of coordinates (m) of equal shape and returns that shape.
+
+        Returns
+        -------
+        numpy.ndarray
+            Load vector (N/m per unit depth), shape ``(ndofs,)``; pressure rows are 0.
+        """
+        fb = self._facet_basis(boundary)
+        x = fb.global_coordinates().value
+        p = np.broadcast_to(np.asarray(pressure(x[0], x[1]), dtype=float), x.shape[1:])
+        return self._full(pressure_traction_form.assemble(fb, p=p))
+
+    def boundary_pressure_operator(self, boundary: str, x_nodes: np.ndarray) -> sp.csr_matrix:
+        """Linear map from nodal pressures on a 1D ``x`` grid to the FE load.
+
+        ``G @ p_nodes == pressure_load(boundary, p)`` with
+        ``p(x, y) = np.interp(x, x_nodes, p_nodes)`` (piecewise linear in ``x``,
+        constant beyond the end nodes), up to round-off.
+
+        Parameters
+        ----------
+        boundary
+            Name of the loaded boundary.
+        x_nodes
+            Strictly increasing node abscissae (m), shape ``(m,)``.
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix
+            ``G``, shape ``(ndofs, m)`` (N/m per Pa); pressure rows are 0.
+        """
+        x_nodes = np.asarray(x_nodes, dtype=float)
+        if x_nodes.ndim != 1 or x_nodes.size == 0 or np.any(np.diff(x_nodes) <= 0.0):
+            raise ValueError("x_nodes must be a non-empty, strictly increasing 1D array")
+        fb = self._facet_basis(boundary)
+        n = fb.normals.value  # (2, nfacets, nqp)
+        nq_total = fb.dx.size
+        cols = np.arange(nq_total).reshape(fb.dx.shape)
+        rows_l, cols_l, vals_l = [], [], []
+        for i in range(fb.Nbfun):
+            phi = fb.basis[i][0].value  # (2, nfacets, nqp)
+            vals_l.append((-np.einsum("ifq,ifq->fq", n, phi) * fb.dx).ravel())
+            rows_l.append(np.broadcast_to(fb.element_dofs[i][:, None], fb.dx.shape).ravel())
+            cols_l.append(cols.ravel())
+        L = sp.csr_matrix(
+            (np.concatenate(vals_l), (np.concatenate(rows_l), np.concatenate(cols_l))),
+            shape=(self.ndofs, nq_total),
+        )
+        H = hat_weights(fb.global_coordinates().value[0].ravel(), x_nodes)
+        return sp.csr_matrix(L @ H)
+
+    # ------------------------------------------------------------------ output
+
+    def boundary_nodes(self, boundary: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Displacement-basis nodes on a boundary and their dof indices.
+
+        Nodes are the mesh vertices on the boundary and, for P2, the facet
+        midpoints (on the curved facets of a :class:`skfem.MeshTri2`), sorted by
+        increasing ``x`` (ties by ``y``).
+
+        Parameters
+        ----------
+        boundary
+            Boundary name.
+
+        Returns
+        -------
+        points : numpy.ndarray
+            Node coordinates (m), shape ``(2, m)``.
+        dofs_x, dofs_y : numpy.ndarray
+            Indices of ``u_x`` and ``u_y`` at those nodes into the displacement
+            vector, shape ``(m,)`` each.
+        """
+        facets = self._facets(boundary)
+        verts = np.unique(self.mesh.facets[:, facets])
+        b = self.basis_u
+        dofs = b.nodal_dofs[:, verts]
+        if b.facet_dofs.size:  # P2: one node per facet, the (possibly curved) midpoint
+            dofs = np.hstack((dofs, b.facet_dofs[:, facets]))
+        points = b.doflocs[:, dofs[0]]
+        order = np.lexsort((points[1], points[0]))
+        return points[:, order], dofs[0, order], dofs[1, order]
+
+    def vertex_fields(self, state: SolidState) -> tuple[np.ndarray, np.ndarray]:
+        """Displacement and solid pressure at the mesh vertices (for VTU output).
+
+        For Taylor-Hood the pressure is the P1 solution itself.  For ``"p1"`` and
+        ``"p2"`` it is the L2 projection of ``-lambda div u`` onto continuous P1
+        (which inherits the locking of those elements as ``nu -> 0.5``).
+
+        Parameters
+        ----------
+        state
+            Result of :meth:`solve`.
+
+        Returns
+        -------
+        displacement : numpy.ndarray
+            ``(u_x, u_y)`` at the vertices (m), shape ``(2, nverts)``.
+        pressure : numpy.ndarray
+            ``p = -lambda div u`` at the vertices (Pa), shape ``(nverts,)``.
+        """
+        u = np.asarray(state.displacement)
+        disp = u[self.basis_u.nodal_dofs]
+        if self.basis_p is not None and state.pressure is not None:
+            return disp, np.asarray(state.pressure)[self.basis_p.nodal_dofs[0]]
+        if self._p1_projection is None:
+            bq = self.basis_u.with_element(skfem.ElementTriP1())
+            self._p1_projection = (bq, splu(_mass_form.assemble(bq).tocsc()))
+        bq, lu = self._p1_projection
+        rhs = _pressure_projection_form(self.material.lame_lambda_Pa).assemble(
+            bq, u=self.basis_u.interpolate(u)
+        )
+        return disp, lu.solve(rhs)[bq.nodal_dofs[0]]

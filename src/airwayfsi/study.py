@@ -1,0 +1,160 @@
+"""Pressure sweeps: the same case at a range of Δp, each point started from a predictor.
+
+Points run in order of increasing Δp. The first starts from the rigid shape; the next ones from
+a secant extrapolation of the last two converged gap reductions (``d`` grows roughly linearly
+with Δp). A point that fails (no convergence, or closure) is recorded with its reason and the
+sweep goes on from the last converged state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .coupling import (
+    CoupledSolution,
+    CouplingError,
+    CouplingSettings,
+    Relaxation,
+    Wall,
+    solve_coupled,
+)
+from .fluid.base import Channel, FloatArray, FluidModel
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One Δp of a sweep: a converged solution, or the reason it failed.
+
+    Attributes
+    ----------
+    pressure_drop_Pa : float
+        Δp (Pa).
+    flow_rate_rigid_m3_s : float
+        Flow rate with rigid walls (m³/s).
+    outcome : str
+        ``"converged"``, ``"not-converged"`` or ``"closure"``.
+    solution : CoupledSolution or None
+        The steady state when converged.
+    message : str
+        Why the point failed (empty when converged).
+    iterations : int
+        Coupling iterations spent.
+    """
+
+    pressure_drop_Pa: float
+    flow_rate_rigid_m3_s: float
+    constriction_height_rest_m: float
+    outcome: str
+    solution: CoupledSolution | None
+    message: str
+    iterations: int
+
+    @property
+    def converged(self) -> bool:
+        """True when the point has a steady state."""
+        return self.outcome == "converged"
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """All points of a sweep, in order of Δp."""
+
+    points: list[SweepPoint]
+
+    def column(self, name: str) -> FloatArray:
+        """A curve column as an array (NaN where the point failed).
+
+        Names: ``pressure_drop_Pa``, ``flow_rate_rigid_m3_s``, ``flow_rate_m3_s``,
+        ``constriction_height_m``, ``constriction_height_ratio``, ``iterations``.
+        """
+        out = []
+        for pt in self.points:
+            s = pt.solution
+            value: float
+            if name == "pressure_drop_Pa":
+                value = pt.pressure_drop_Pa
+            elif name == "flow_rate_rigid_m3_s":
+                value = pt.flow_rate_rigid_m3_s
+            elif name == "iterations":
+                value = float(pt.iterations)
+            elif s is None:
+                value = np.nan
+            elif name == "flow_rate_m3_s":
+                value = s.fluid.flow_rate_m3_s
+            elif name == "constriction_height_m":
+                value = s.constriction_height_m
+            elif name == "constriction_height_ratio":
+                value = s.constriction_height_m / s.constriction_height_rest_m
+            else:
+                raise KeyError(name)
+            out.append(value)
+        return np.asarray(out, dtype=float)
+
+
+def pressure_range(minimum_Pa: float, maximum_Pa: float, points: int) -> FloatArray:
+    """Evenly spaced Δp values (Pa) from ``minimum_Pa`` to ``maximum_Pa`` inclusive."""
+    if not 0 <= minimum_Pa < maximum_Pa:
+        raise ValueError(
+            f"study range must satisfy 0 <= minimum < maximum, got {minimum_Pa}, {maximum_Pa}")
+    if points < 2:
+        raise ValueError(f"study.points must be >= 2, got {points}")
+    return np.linspace(minimum_Pa, maximum_Pa, points)
+
+
+def sweep(
+    wall: Wall,
+    fluid: FluidModel,
+    pressure_drops_Pa: Sequence[float] | FloatArray,
+    outlet_pressure_Pa: float = 0.0,
+    settings: CouplingSettings | None = None,
+    relaxation_factory: Callable[[], Relaxation] | None = None,
+    progress: Callable[[SweepPoint], None] | None = None,
+) -> SweepResult:
+    """Solve the coupled problem at each Δp, in increasing order; see the module docstring.
+
+    ``progress`` is called after each point (for a progress bar); it must not modify anything.
+    """
+    dps = np.sort(np.asarray(pressure_drops_Pa, dtype=float))
+    history: list[tuple[float, FloatArray]] = []
+    points: list[SweepPoint] = []
+    rest = Channel(wall.x_m, wall.h_rest_m, wall.width_m, wall.inlet_height_m)
+    for dp in dps:
+        rigid = fluid.solve(rest, float(dp), outlet_pressure_Pa)
+        if len(history) >= 2:
+            (p0, d0), (p1, d1) = history[-2], history[-1]
+            guess = d1 + (d1 - d0) * (dp - p1) / (p1 - p0) if p1 != p0 else d1
+        elif len(history) == 1:
+            p1, d1 = history[-1]
+            guess = d1 * (dp / p1) if p1 > 0 else d1
+        else:
+            guess = None
+        relaxation = relaxation_factory() if relaxation_factory else None
+        try:
+            sol = solve_coupled(wall, fluid, float(dp), outlet_pressure_Pa, settings,
+                                relaxation, guess)
+            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
+                            "converged", sol, "", sol.iterations)
+            history.append((float(dp), sol.displacement_m))
+        except CouplingError as err:
+            if guess is not None:  # retry from the last converged state before giving up
+                try:
+                    sol = solve_coupled(wall, fluid, float(dp), outlet_pressure_Pa, settings,
+                                        relaxation, history[-1][1])
+                    pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
+                                    "converged", sol, "", err.iterations + sol.iterations)
+                    history.append((float(dp), sol.displacement_m))
+                    points.append(pt)
+                    if progress:
+                        progress(pt)
+                    continue
+                except CouplingError as err2:
+                    err = err2
+            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
+                            err.outcome, None, str(err), err.iterations)
+        points.append(pt)
+        if progress:
+            progress(pt)
+    return SweepResult(points)

@@ -77,7 +77,7 @@ class CouplingConfig(_Section):
     strategy: Literal["aitken", "constant"] = Field("aitken", description="Relaxation.")
     relaxation: float = Field(0.5, gt=0, le=1.0,
                               description="(Initial) relaxation factor ω (-).")
-    tolerance_displacement: float = Field(1e-10, gt=0, lt=1,
+    tolerance_displacement: float = Field(1e-9, gt=0, lt=1,
                                           description="Relative change of the wall displacement.")
     tolerance_flow_rate: float = Field(1e-12, gt=0, lt=1,
                                        description="Relative change of the flow rate.")

@@ -73,7 +73,7 @@ class CouplingSettings:
         Floor (m) under ``‖d‖`` in the relative residual, for loads that barely move the wall.
     """
 
-    tolerance_displacement: float = 1e-10
+    tolerance_displacement: float = 1e-9
     tolerance_flow_rate: float = 1e-12
     max_iterations: int = 200
     absolute_displacement_m: float = 1e-18

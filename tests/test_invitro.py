@@ -1,0 +1,89 @@
+"""The coupled in-vitro case (Table 1 of the paper) on the finite-element wall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import airwayfsi as af
+from airwayfsi.config import config_from_dict
+
+
+def test_compliance_operator_equals_the_sparse_solve(coarse_case: af.Case) -> None:
+    wall = coarse_case.wall
+    wall.use_compliance()
+    rng = np.random.default_rng(1)
+    for p in (np.linspace(600, -60, wall.x_m.size), rng.normal(size=wall.x_m.size) * 100):
+        dense = wall.displacement(p)
+        sparse = np.asarray(wall.sampling @ wall.state(p).displacement)
+        assert np.max(np.abs(dense - sparse)) <= 1e-10 * np.max(np.abs(sparse))
+
+
+def test_table1_converges_and_narrows(coarse_case: af.Case) -> None:
+    sol = coarse_case.solve()
+    assert sol.converged and sol.residuals[-1] < 1e-10
+    # measured: 6 iterations with Aitken from ω = 0.5
+    assert sol.iterations <= 8
+    assert sol.constriction_height_rest_m == pytest.approx(1.1e-3, rel=1e-12)
+    narrowing = 1 - sol.constriction_height_m / sol.constriction_height_rest_m
+    # a small fraction of a percent at E = 8e5 Pa (model-defaults §1): measured 0.186 %
+    assert 1e-3 < narrowing < 3e-3
+    assert sol.fluid.flow_rate_m3_s < sol.rigid.flow_rate_m3_s
+    assert sol.fluid.separation_x_m is not None and sol.fluid.separation_x_m > 0
+    # the pressure at the constriction is about p0 − c²Δp (model-defaults §5): −61 Pa
+    i = int(np.argmin(np.abs(sol.x_m)))
+    assert sol.rigid.pressure_Pa[i] == pytest.approx(600 - 1.05**2 * 600, abs=2.0)
+
+
+def test_direct_and_compliance_operators_give_the_same_state() -> None:
+    base = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}}
+    a = af.build_case(config_from_dict({**base, "coupling": {"operator": "direct"}})).solve()
+    b = af.build_case(config_from_dict({**base, "coupling": {"operator": "compliance"}})).solve()
+    assert b.constriction_height_m == pytest.approx(a.constriction_height_m, rel=1e-12)
+    assert np.max(np.abs(a.displacement_m - b.displacement_m)) < 1e-9 * np.max(
+        np.abs(a.displacement_m))
+
+
+def test_narrowing_scales_inversely_with_stiffness() -> None:
+    """Linear solid, small load effect on the flow: (hc − h) ∝ 1/E to within a few percent."""
+    base = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}}
+    d = []
+    for e in (8e5, 4e5):
+        sol = af.build_case(config_from_dict({**base, "material": {"youngs_modulus_Pa": e}})
+                            ).solve()
+        d.append(sol.constriction_height_rest_m - sol.constriction_height_m)
+    assert d[1] / d[0] == pytest.approx(2.0, rel=0.05)
+
+
+def test_sweep_shows_flow_limitation(coarse_case: af.Case) -> None:
+    dps = np.linspace(100, 1200, 6)
+    res = coarse_case.sweep(dps)
+    assert all(p.converged for p in res.points)
+    ratio = res.column("constriction_height_ratio")
+    assert np.all(np.diff(ratio) < 0)
+    q, q_rigid = res.column("flow_rate_m3_s"), res.column("flow_rate_rigid_m3_s")
+    assert np.all(q < q_rigid)
+    assert np.all(np.diff(q / q_rigid) < 0)  # the deformable curve bends away from the rigid one
+    # a continued point needs fewer iterations than a cold start
+    cold = coarse_case.solve(float(dps[-1]))
+    assert res.points[-1].iterations <= cold.iterations
+
+
+def test_soft_wall_reports_closure_not_a_state() -> None:
+    cfg = config_from_dict({"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3},
+                            "material": {"youngs_modulus_Pa": 2e3}})
+    case = af.build_case(cfg)
+    with pytest.raises(af.ClosureError):
+        case.solve(600.0)
+
+
+@pytest.mark.slow
+def test_mesh_convergence_of_the_narrowing() -> None:
+    """(hc − h) on three meshes; the two finest differ by < 1 % (measured: 0.04 %)."""
+    out = []
+    for size in (4e-4, 2e-4, 1e-4):
+        cfg = config_from_dict({"mesh": {"size_min_m": size}})
+        sol = af.build_case(cfg).solve()
+        out.append(sol.constriction_height_rest_m - sol.constriction_height_m)
+    assert abs(out[2] - out[1]) / out[2] < 0.01
+    assert abs(out[2] - out[1]) <= abs(out[1] - out[0]) + 1e-3 * out[2]

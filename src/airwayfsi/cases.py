@@ -11,10 +11,13 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import skfem
 
+from .cache import OperatorCache, default_cache_dir
 from .config import Config
 from .coupling import (
     CoupledSolution,
@@ -78,14 +81,36 @@ class Case:
     fluid: FluidModel
     setup_seconds: dict[str, float] = field(default_factory=dict)
 
+    cache: OperatorCache | None = None
+
     def relaxation(self) -> Relaxation:
-        """A fresh relaxation strategy as configured."""
-        return make_relaxation(self.config.coupling.strategy, self.config.coupling.relaxation)
+        """A fresh update strategy as configured."""
+        c = self.config.coupling
+        return make_relaxation(c.strategy, c.relaxation, c.iqn_reuse)
+
+    def ensure_compliance(self) -> None:
+        """Give the wall its compliance matrix: from the cache if there, else built (and stored).
+
+        Does nothing with ``coupling.operator = "direct"``.
+        """
+        if self.wall.compliance is not None or self.config.coupling.operator == "direct":
+            return
+        t0 = time.perf_counter()
+        key = self.wall.operator_key() if self.cache is not None else ""
+        matrix = self.cache.load(key, self.wall.x_m.size) if self.cache is not None else None
+        if matrix is None:
+            matrix = self.wall.compliance_matrix()
+            if self.cache is not None:
+                self.cache.store(key, matrix)
+        self.wall.set_compliance(matrix)
+        self.setup_seconds["compliance"] = time.perf_counter() - t0
 
     def solve(self, pressure_drop_Pa: float | None = None,
               initial_displacement_m: np.ndarray | None = None) -> CoupledSolution:
         """Coupled steady state at ``pressure_drop_Pa`` (default: the configured Δp)."""
         dp = self.config.fluid.pressure_drop_Pa if pressure_drop_Pa is None else pressure_drop_Pa
+        if self.config.coupling.strategy == "newton":
+            self.ensure_compliance()
         return solve_coupled(self.wall, self.fluid, dp, self.config.fluid.outlet_pressure_Pa,
                              coupling_settings(self.config), self.relaxation(),
                              initial_displacement_m)
@@ -93,10 +118,13 @@ class Case:
     def sweep(self, pressure_drops_Pa: Sequence[float] | np.ndarray,
               progress: Callable[[SweepPoint], None] | None = None) -> SweepResult:
         """The coupled steady state at each Δp, in order (see :func:`airwayfsi.study.sweep`)."""
-        self.wall.use_compliance(expected_solves=8 * len(pressure_drops_Pa))
+        if (8 * len(pressure_drops_Pa) > self.wall.x_m.size
+                or self.config.coupling.strategy == "newton"):
+            self.ensure_compliance()
+        strategy = self.relaxation()  # one object, so IQN-ILS can reuse earlier points' columns
         return sweep(self.wall, self.fluid, pressure_drops_Pa,
                      self.config.fluid.outlet_pressure_Pa, coupling_settings(self.config),
-                     self.relaxation, progress)
+                     lambda: strategy, progress)
 
     def solid_state(self, solution: CoupledSolution) -> SolidState:
         """Full displacement and solid-pressure fields of a converged solution."""
@@ -112,14 +140,39 @@ def _build_invitro(config: Config) -> Case:
     t1 = time.perf_counter()
     material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
     solid = LinearElasticSolid(mesh, material, clamped=["clamped"],
-                               element=config.material.element)
+                               element=config.material.element, lazy=True)
     t2 = time.perf_counter()
     xf = config.mesh.fluid_extent * geometry.radius_m
+    operator: Literal["auto", "direct"] = (
+        "direct" if config.coupling.operator == "direct" else "auto")
     wall = FEWall(solid, "wetted", geometry.channel_height_m, geometry.wall_slope, (-xf, xf),
-                  geometry.width_m, geometry.channel_height_m, config.coupling.operator)
-    t3 = time.perf_counter()
-    return Case(config, geometry, mesh, solid, wall, make_fluid(config),
-                {"mesh": t1 - t0, "assemble_factorise": t2 - t1, "compliance": t3 - t2})
+                  geometry.width_m, geometry.channel_height_m, operator)
+    case = Case(config, geometry, mesh, solid, wall, make_fluid(config),
+                {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config))
+    prepare(case)
+    return case
+
+
+def make_cache(config: Config) -> OperatorCache | None:
+    """The operator cache configured in ``config.coupling`` (None when disabled)."""
+    c = config.coupling
+    if not c.cache or c.operator == "direct":
+        return None
+    return OperatorCache(Path(c.cache_dir) if c.cache_dir else default_cache_dir())
+
+
+def prepare(case: Case) -> None:
+    """Load or build what the configuration asks for up front.
+
+    ``operator = "compliance"`` (or the Newton strategy) builds the compliance matrix now;
+    ``"auto"`` takes it now only if the cache already holds it (a cheap file read), and
+    otherwise leaves it to a sweep that needs many solves.
+    """
+    c = case.config.coupling
+    cached = (c.operator == "auto" and case.cache is not None
+              and case.cache.path(case.wall.operator_key()).exists())
+    if c.operator == "compliance" or c.strategy == "newton" or cached:
+        case.ensure_compliance()
 
 
 _BUILDERS: dict[str, Callable[[Config], Case]] = {"invitro": _build_invitro}

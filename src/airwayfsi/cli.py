@@ -130,7 +130,8 @@ def sweep(
     dps = pressure_range(st.pressure_drop_min_Pa, st.pressure_drop_max_Pa, st.points)
     with console.status("meshing, assembling and factorising the solid"):
         case = build_case(cfg)
-        case.wall.use_compliance(expected_solves=8 * len(dps))
+        if 8 * len(dps) > case.wall.x_m.size:
+            case.ensure_compliance()
     t0 = time.perf_counter()
     with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("{task.description}"), TimeElapsedColumn(),

@@ -74,7 +74,12 @@ class MeshConfig(_Section):
 class CouplingConfig(_Section):
     """Fixed-point iteration between fluid and solid."""
 
-    strategy: Literal["aitken", "constant"] = Field("aitken", description="Relaxation.")
+    strategy: Literal["aitken", "constant", "iqn-ils", "newton"] = Field(
+        "aitken", description="Update strategy: Aitken or constant relaxation, interface "
+        "quasi-Newton (IQN-ILS), or Newton with the fluid's pressure Jacobian (needs the "
+        "compliance operator).")
+    iqn_reuse: int = Field(0, ge=0, le=1000, description="IQN-ILS: previous solves (sweep "
+                           "points) whose columns are reused.")
     relaxation: float = Field(0.5, gt=0, le=1.0,
                               description="(Initial) relaxation factor ω (-).")
     tolerance_displacement: float = Field(1e-9, gt=0, lt=1,
@@ -85,6 +90,19 @@ class CouplingConfig(_Section):
     operator: Literal["auto", "compliance", "direct"] = Field(
         "auto", description="Wall operator: a dense compliance matrix built once (one solve per "
         "fluid-grid node), a sparse solve per iteration, or auto (compliance for sweeps).")
+
+
+    cache: bool = Field(True, description="Keep compliance operators on disk, keyed by a hash "
+                        "of mesh, material and boundary conditions, and reuse them.")
+    cache_dir: str = Field("", description="Cache directory; empty: $AIRWAYFSI_CACHE_DIR, else "
+                           "$XDG_CACHE_HOME/airwayfsi, else ~/.cache/airwayfsi.")
+
+    @model_validator(mode="after")
+    def _newton(self) -> CouplingConfig:
+        if self.strategy == "newton" and self.operator == "direct":
+            raise ValueError("strategy 'newton' needs the compliance operator: set operator to "
+                             "'auto' or 'compliance'")
+        return self
 
 
 class StudyConfig(_Section):

@@ -19,6 +19,7 @@ that closes (h ≤ 0 somewhere) raises :class:`ClosureError`. Neither returns a 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -55,6 +56,15 @@ class ClosureError(CouplingError):
                  residuals: list[float], x_m: float) -> None:
         super().__init__(message, pressure_drop_Pa, iterations, residuals)
         self.x_m = x_m
+
+
+def _jacobian_at(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,
+                 outlet_pressure_Pa: float) -> FloatArray:
+    jac = residual_jacobian(wall, fluid, gap, pressure_drop_Pa, outlet_pressure_Pa)
+    if jac is None:
+        raise ValueError("the Newton strategy needs the wall's compliance matrix "
+                         "(coupling.operator = 'compliance' or 'auto')")
+    return jac
 
 
 @dataclass(frozen=True)
@@ -139,6 +149,27 @@ def _channel(wall: Wall, gap: FloatArray) -> Channel:
     return Channel(wall.x_m, gap, wall.width_m, wall.inlet_height_m)
 
 
+def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,
+                      outlet_pressure_Pa: float) -> FloatArray | None:
+    """``∂r/∂d = −C ∂p/∂h − I`` (n, n) at the gap ``h``, or None without a compliance matrix.
+
+    ``C`` is the wall's compliance; ``∂p/∂h`` the fluid model's ``pressure_jacobian`` when it
+    has one, else central differences.
+    """
+    compliance = getattr(wall, "compliance", None)
+    if compliance is None:
+        return None
+    channel = _channel(wall, gap)
+    jac_fn = getattr(fluid, "pressure_jacobian", None)
+    if jac_fn is not None:
+        p_h = jac_fn(channel, pressure_drop_Pa, outlet_pressure_Pa)
+    else:
+        from ..fluid.bernoulli import finite_difference_jacobian
+
+        p_h = finite_difference_jacobian(fluid, channel, pressure_drop_Pa, outlet_pressure_Pa)
+    return np.asarray(-compliance @ p_h - np.eye(gap.size))
+
+
 def solve_coupled(
     wall: Wall,
     fluid: FluidModel,
@@ -215,7 +246,8 @@ def solve_coupled(
                 pressure_drop_Pa=float(pressure_drop_Pa), x_m=wall.x_m, h_rest_m=h_rest,
                 gap_m=gap, displacement_m=d_new, fluid=final, rigid=rigid, iterations=k,
                 residuals=residuals, flow_rate_residuals=phi_residuals, strategy=relax.name)
-        d = relax.update(d, r)
+        d = relax.update(d, r, partial(_jacobian_at, wall, fluid, gap, pressure_drop_Pa,
+                                       outlet_pressure_Pa))
     raise ConvergenceError(
         f"coupling did not converge at Δp = {pressure_drop_Pa:.6g} Pa in "
         f"{settings.max_iterations} iterations: relative displacement change {residuals[-1]:.3g} "

@@ -1,12 +1,23 @@
-"""Relaxation strategies for the partitioned fixed-point iteration ``d ← d + ω r``.
+"""Update strategies for the partitioned fixed-point iteration.
 
 A strategy sees the current iterate ``d_k`` and residual ``r_k = S(F(d_k)) − d_k`` (structure
 response to the fluid load minus the iterate) and returns the next iterate. Strategies are
-small stateful objects; ``reset()`` clears their history before a new solve.
+small stateful objects; ``reset()`` is called before each coupled solve. All strategies are
+judged on the same residual by the caller, so their iteration counts are comparable.
+
+* :class:`ConstantRelaxation` ``d ← d + ω r``;
+* :class:`AitkenRelaxation` the same with Aitken's dynamic ω;
+* :class:`IQNILS` interface quasi-Newton with a least-squares inverse-Jacobian model built from
+  the differences of past residuals (Degroote et al. 2009), QR-filtered, optionally reusing the
+  columns of the previous solves (e.g. the previous points of a sweep), as in preCICE;
+* :class:`NewtonStrategy` Newton on the reduced system ``r(d) = 0`` with the Jacobian
+  ``∂r/∂d = −C ∂p/∂h − I`` supplied by the caller (compliance matrix ``C`` and the fluid
+  model's pressure Jacobian).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -24,8 +35,12 @@ class Relaxation(Protocol):
         """Forget the history (start of a new coupled solve)."""
         ...
 
-    def update(self, d: FloatArray, r: FloatArray) -> FloatArray:
-        """Next iterate from the iterate ``d`` and its residual ``r``; returns a new array."""
+    def update(self, d: FloatArray, r: FloatArray,
+               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+        """Next iterate from the iterate ``d`` and its residual ``r``; returns a new array.
+
+        ``jacobian()``, when given, returns ``∂r/∂d`` (n, n) at ``d``; only Newton uses it.
+        """
         ...
 
 
@@ -43,7 +58,8 @@ class ConstantRelaxation:
     def reset(self) -> None:
         """Nothing to forget."""
 
-    def update(self, d: FloatArray, r: FloatArray) -> FloatArray:
+    def update(self, d: FloatArray, r: FloatArray,
+               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
         """Under-relaxed step."""
         return d + self.omega * r
 
@@ -73,7 +89,8 @@ class AitkenRelaxation:
         self._omega = self.omega0
         self._r_prev = None
 
-    def update(self, d: FloatArray, r: FloatArray) -> FloatArray:
+    def update(self, d: FloatArray, r: FloatArray,
+               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
         """Aitken-relaxed step."""
         if self._r_prev is not None:
             dr = r - self._r_prev
@@ -85,10 +102,123 @@ class AitkenRelaxation:
         return d + self._omega * r
 
 
-def make_relaxation(strategy: str, relaxation: float) -> Relaxation:
-    """Build a strategy by name: ``"aitken"`` or ``"constant"``."""
+@dataclass
+class IQNILS:
+    """Interface quasi-Newton, inverse Jacobian by least squares (IQN-ILS).
+
+    With ``d̃_k = d_k + r_k`` the structure's output, the columns ``V = [Δr]`` and ``W = [Δd̃]``
+    (differences of successive iterations, newest first) give the update
+    ``d_{k+1} = d̃_k + W α`` with ``α = argmin ‖V α + r_k‖``. Columns whose ``|R_ii|`` in the QR
+    factorisation of ``V`` falls below ``filter_eps · |R_00|`` are dropped (near-dependent
+    information, QR1 filter). With no columns yet, ``d_{k+1} = d_k + omega0 r_k``. The columns
+    of the last ``reuse`` solves are kept across :meth:`reset` (sweep points).
+
+    Attributes
+    ----------
+    omega0 : float
+        Relaxation of the first step, 0 < ω ≤ 1.
+    reuse : int
+        Number of previous solves whose columns are kept (0: start each solve afresh).
+    filter_eps : float
+        QR filter threshold (dimensionless).
+    max_columns : int
+        Cap on the number of columns (the oldest go first).
+    """
+
+    omega0: float = 0.5
+    reuse: int = 0
+    filter_eps: float = 1e-10
+    max_columns: int = 100
+    name: str = "iqn-ils"
+    _v: list[FloatArray] = field(default_factory=list, init=False, repr=False)
+    _w: list[FloatArray] = field(default_factory=list, init=False, repr=False)
+    _old: list[tuple[list[FloatArray], list[FloatArray]]] = field(
+        default_factory=list, init=False, repr=False)
+    _prev: tuple[FloatArray, FloatArray] | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.omega0 <= 1:
+            raise ValueError(f"relaxation must be in (0, 1], got {self.omega0!r}")
+        if self.reuse < 0:
+            raise ValueError(f"iqn_reuse must be >= 0, got {self.reuse!r}")
+
+    def reset(self) -> None:
+        """Close the current solve: keep its columns for reuse, forget the last iterate."""
+        if self._v:
+            self._old.insert(0, (self._v, self._w))
+        self._old = self._old[: self.reuse]
+        self._v, self._w = [], []
+        self._prev = None
+
+    def _columns(self) -> tuple[list[FloatArray], list[FloatArray]]:
+        v, w = list(self._v), list(self._w)
+        for ov, ow in self._old:
+            v += ov
+            w += ow
+        return v[: self.max_columns], w[: self.max_columns]
+
+    def update(self, d: FloatArray, r: FloatArray,
+               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+        """Quasi-Newton step (relaxed step while there is no information yet)."""
+        d_tilde = d + r
+        if self._prev is not None:
+            r_prev, dt_prev = self._prev
+            self._v.insert(0, r - r_prev)
+            self._w.insert(0, d_tilde - dt_prev)
+        self._prev = (r.copy(), d_tilde.copy())
+        v_cols, w_cols = self._columns()
+        if not v_cols:
+            return d + self.omega0 * r
+        v = np.column_stack(v_cols)
+        w = np.column_stack(w_cols)
+        keep = np.arange(v.shape[1])
+        while True:
+            q, rr = np.linalg.qr(v[:, keep])
+            diag = np.abs(np.diag(rr))
+            bad = np.nonzero(diag < self.filter_eps * max(diag.max(), 1e-300))[0]
+            if bad.size == 0:
+                break
+            keep = np.delete(keep, bad[0])
+            if keep.size == 0:
+                return d + self.omega0 * r
+        alpha = np.linalg.solve(rr, -(q.T @ r))
+        return d_tilde + w[:, keep] @ alpha
+
+
+@dataclass
+class NewtonStrategy:
+    """Newton's method on ``r(d) = 0``: ``d_{k+1} = d_k − J⁻¹ r_k``, ``J = ∂r/∂d``.
+
+    The Jacobian comes from the caller (``jacobian()``): for a linear wall with compliance
+    matrix ``C`` and a fluid model with pressure Jacobian ``P = ∂p/∂h``, ``J = −C P − I``.
+    Without it, the step falls back to ``d + omega0 r``.
+    """
+
+    omega0: float = 0.5
+    name: str = "newton"
+
+    def reset(self) -> None:
+        """Newton keeps no history."""
+
+    def update(self, d: FloatArray, r: FloatArray,
+               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+        """Newton step."""
+        if jacobian is None:
+            return d + self.omega0 * r
+        return d - np.linalg.solve(jacobian(), r)
+
+
+STRATEGIES = ("aitken", "constant", "iqn-ils", "newton")
+
+
+def make_relaxation(strategy: str, relaxation: float, reuse: int = 0) -> Relaxation:
+    """Build a strategy by name: ``"aitken"``, ``"constant"``, ``"iqn-ils"`` or ``"newton"``."""
     if strategy == "aitken":
         return AitkenRelaxation(omega0=relaxation)
     if strategy == "constant":
         return ConstantRelaxation(omega=relaxation)
-    raise ValueError(f"coupling.strategy must be 'aitken' or 'constant', got {strategy!r}")
+    if strategy == "iqn-ils":
+        return IQNILS(omega0=relaxation, reuse=reuse)
+    if strategy == "newton":
+        return NewtonStrategy(omega0=relaxation)
+    raise ValueError(f"coupling.strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")

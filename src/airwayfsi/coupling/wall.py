@@ -22,6 +22,7 @@ structure whose coupled steady state with Bernoulli flow is known independently.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol
@@ -72,6 +73,11 @@ class WinklerWall:
     def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
         """``−(p − p_ref)/k`` (m)."""
         return -(np.asarray(pressure_Pa) - self.reference_pressure_Pa) / self.stiffness_Pa_m
+
+    @property
+    def compliance(self) -> FloatArray:
+        """``∂d/∂p = −I/k`` (m/Pa), shape (n, n)."""
+        return -np.eye(self.x_m.size) / self.stiffness_Pa_m
 
 
 class FEWall:
@@ -150,6 +156,34 @@ class FEWall:
                 expected_solves is None or expected_solves > self.x_m.size):
             self._compliance = self.compliance_matrix()
         return self._compliance is not None
+
+    @property
+    def compliance(self) -> FloatArray | None:
+        """The dense compliance matrix ``∂d/∂p`` (m/Pa) if built, else None."""
+        return self._compliance
+
+    def set_compliance(self, matrix: FloatArray) -> None:
+        """Use a precomputed compliance matrix (e.g. from the on-disk cache)."""
+        n = self.x_m.size
+        if matrix.shape != (n, n):
+            raise ValueError(f"compliance matrix must have shape {(n, n)}, got {matrix.shape}")
+        self._compliance = np.array(matrix, dtype=float)
+
+    def operator_key(self) -> str:
+        """SHA-256 of everything the compliance matrix depends on.
+
+        The stiffness matrix (so mesh, material and element), the constrained dofs, the load
+        operator (wetted boundary, fluid grid) and the displacement sampling (grid, slopes).
+        """
+        h = hashlib.sha256(b"airwayfsi-compliance-v1")
+        k = self.solid.stiffness.tocsr()
+        arrays = [k.data, k.indices, k.indptr, self.solid.dirichlet_dofs]
+        for m in (self.load_operator.tocsr(), self.sampling.tocsr()):
+            arrays += [m.data, m.indices, m.indptr, np.asarray(m.shape)]
+        for a in arrays:
+            h.update(np.ascontiguousarray(a).tobytes())
+            h.update(str(np.asarray(a).dtype).encode())
+        return h.hexdigest()
 
     def compliance_matrix(self) -> FloatArray:
         """Dense ``C`` (m/Pa), shape (n, n): ``d = C p``; one factorised solve per column."""

@@ -105,6 +105,13 @@ class FluidSolution:
         Name of the model that produced the solution.
     extras : dict
         Model-specific scalars (documented by each model).
+    wall_shear_lower_Pa, wall_shear_upper_Pa : (n,) arrays or None
+        Wall shear stress exerted by the fluid on the deformable (lower) and the opposite
+        (upper) wall (Pa), positive downstream; None for inviscid models.
+    reattachment_x_m : float or None
+        Where a separated flow reattaches (m); None if it does not (or the model cannot tell).
+    flare_active : (n,) bool array or None
+        Stations where a marching model met reversed flow (FLARE approximation active).
     """
 
     x_m: FloatArray
@@ -116,6 +123,10 @@ class FluidSolution:
     pressure_drop_Pa: float
     model: str
     extras: dict[str, float] = field(default_factory=dict)
+    wall_shear_lower_Pa: FloatArray | None = None
+    wall_shear_upper_Pa: FloatArray | None = None
+    reattachment_x_m: float | None = None
+    flare_active: NDArray[np.bool_] | None = None
 
 
 @runtime_checkable

@@ -28,10 +28,20 @@ The integral ``I`` is computed with the trapezoidal rule on the stations (second
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from .base import Channel, FloatArray, FluidSolution
+
+
+class FluidModelLike(Protocol):
+    """Anything with the fluid model's ``solve`` (for finite-difference Jacobians)."""
+
+    def solve(self, channel: Channel, pressure_drop_Pa: float,
+              outlet_pressure_Pa: float = 0.0) -> FluidSolution:
+        """Wall pressure and flow rate."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -176,3 +186,57 @@ class Bernoulli:
                 "jet_velocity_m_s": float(phi / sep.area_m2) if phi > 0 else 0.0,
             },
         )
+
+    def pressure_jacobian(
+        self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
+    ) -> FloatArray:
+        """``∂p_i/∂h_j`` (Pa/m), shape (n, n), with the separation station held fixed.
+
+        Analytic for the inviscid model: with ``a = ½ρ(1/A_s² − 1/A0²)``, ``φ² = Δp/a`` and
+        ``A_s = c·w·h_m`` (m the minimum station; the outlet station if the jet does not
+        separate inside),
+
+        ``∂p_i/∂h_j = ½ρ(1/A0² − 1/A_i²) ∂φ²/∂h_j + ρφ² w/A_i³ δ_ij`` for attached stations,
+        ``∂φ²/∂A_s = ρΔp/(a² A_s³)``, and 0 past separation. With the viscous loss the
+        Jacobian is taken by central differences.
+        """
+        if self.viscous_loss:
+            return finite_difference_jacobian(self, channel, pressure_drop_Pa, outlet_pressure_Pa)
+        x, w = channel.x_m, channel.width_m
+        area = channel.area_m2
+        a0 = channel.inlet_area_m2
+        sep = find_separation(x, area, self.separation_coefficient)
+        rho = self.density_kg_m3
+        a_coef = 0.5 * rho * (1.0 / sep.area_m2**2 - 1.0 / a0**2)
+        phi2 = pressure_drop_Pa / a_coef
+        dphi2_das = rho * pressure_drop_Pa / (a_coef**2 * sep.area_m2**3)
+        j_s = sep.index_min if sep.inside else x.size - 1
+        das_dh = self.separation_coefficient * w if sep.inside else w
+        n = x.size
+        jac = np.zeros((n, n))
+        k = sep.index_last_attached
+        att = np.arange(k + 1)
+        jac[att, j_s] += 0.5 * rho * (1.0 / a0**2 - 1.0 / area[att] ** 2) * dphi2_das * das_dh
+        jac[att, att] += rho * phi2 * w / area[att] ** 3
+        return jac
+
+
+def finite_difference_jacobian(
+    model: FluidModelLike, channel: Channel, pressure_drop_Pa: float,
+    outlet_pressure_Pa: float = 0.0, relative_step: float = 1e-7,
+) -> FloatArray:
+    """``∂p_i/∂h_j`` (Pa/m) by central differences, one pair of fluid solves per station."""
+    h = channel.h_m
+    n = h.size
+    jac = np.empty((n, n))
+    for j in range(n):
+        dh = relative_step * h[j]
+        hp, hm = h.copy(), h.copy()
+        hp[j] += dh
+        hm[j] -= dh
+        pp = model.solve(Channel(channel.x_m, hp, channel.width_m, channel.inlet_height_m),
+                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        pm = model.solve(Channel(channel.x_m, hm, channel.width_m, channel.inlet_height_m),
+                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        jac[:, j] = (pp - pm) / (2 * dh)
+    return jac

@@ -263,6 +263,9 @@ class LinearElasticSolid:
         ``{"bottom": 1, "left": 0}``.  The other component is free (no shear
         traction).  The constraints must remove the rigid-body modes, otherwise
         the factorisation fails.
+    lazy
+        Defer the LU factorisation to the first solve (assembly still happens here), for
+        callers that may not need to solve at all (e.g. a cached compliance operator).
 
     Attributes
     ----------
@@ -282,7 +285,8 @@ class LinearElasticSolid:
         Full (unconstrained) system matrix, shape ``(ndofs, ndofs)``; displacement
         rows in N/m per m, i.e. Pa (2D, per unit depth).
     n_factorizations : int
-        Number of LU factorisations performed (1 after construction).
+        Number of LU factorisations performed (1 after construction, or after the first solve
+        when built with ``lazy=True``).
 
     Raises
     ------
@@ -300,6 +304,7 @@ class LinearElasticSolid:
         clamped: Sequence[str],
         element: ElementKind = "taylor-hood",
         roller: Mapping[str, int] | None = None,
+        lazy: bool = False,
     ) -> None:
         if not isinstance(mesh, skfem.MeshTri1):
             raise TypeError(f"mesh must be a skfem.MeshTri1 or MeshTri2, got {type(mesh).__name__}")
@@ -344,7 +349,7 @@ class LinearElasticSolid:
         self._free = np.setdiff1d(np.arange(self.ndofs), self.dirichlet_dofs)
         self.stiffness = K
         self.n_factorizations = 0
-        self._lu = self._factorise(K)
+        self._lu_cache: SuperLU | None = None if lazy else self._factorise(K)
         self._facet_bases: dict[str, skfem.FacetBasis] = {}
         self._p1_projection: tuple[skfem.CellBasis, SuperLU] | None = None
 
@@ -406,9 +411,17 @@ class LinearElasticSolid:
 
     def _solve_full(self, load: np.ndarray) -> np.ndarray:
         x = np.zeros(load.shape)
+        lu = self._lu  # factorises on first use (lazy=True); sets the equilibration _scale
         d = self._scale if load.ndim == 1 else self._scale[:, None]
-        x[self._free] = d * self._lu.solve(np.ascontiguousarray(d * load[self._free]))
+        x[self._free] = d * lu.solve(np.ascontiguousarray(d * load[self._free]))
         return x
+
+    @property
+    def _lu(self) -> SuperLU:
+        """The factorisation, computed on first use when the solid was built with lazy=True."""
+        if self._lu_cache is None:
+            self._lu_cache = self._factorise(self.stiffness)
+        return self._lu_cache
 
     # ------------------------------------------------------------------ solving
 

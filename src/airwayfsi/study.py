@@ -2,8 +2,9 @@
 
 Points run in order of increasing Δp. The first starts from the rigid shape; the next ones from
 a secant extrapolation of the last two converged gap reductions (``d`` grows roughly linearly
-with Δp). A point that fails (no convergence, or closure) is recorded with its reason and the
-sweep goes on from the last converged state.
+with Δp). A point that does not converge is retried in smaller steps (2, 4, then 8
+intermediate Δp values from the last converged point); a point that still fails, or closes the
+channel, is recorded with its reason and the sweep goes on from the last converged state.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .coupling import (
+    ClosureError,
     CoupledSolution,
     CouplingError,
     CouplingSettings,
@@ -53,6 +55,11 @@ class SweepPoint:
     iterations: int
 
     @property
+    def flow_rate_m3_s(self) -> float:
+        """Deformable-wall flow rate (m³/s), NaN if the point failed."""
+        return self.solution.fluid.flow_rate_m3_s if self.solution else float("nan")
+
+    @property
     def converged(self) -> bool:
         """True when the point has a steady state."""
         return self.outcome == "converged"
@@ -63,6 +70,22 @@ class SweepResult:
     """All points of a sweep, in order of Δp."""
 
     points: list[SweepPoint]
+
+    def flow_limitation(self) -> dict[str, float | None]:
+        """The largest deformable-wall flow rate and the Δp where it occurs.
+
+        ``interior`` is True when the maximum is inside the range (the flow rate falls again at
+        larger Δp: flow limitation proper); at the range's end the curve has only bent.
+        """
+        q = self.column("flow_rate_m3_s")
+        if not np.any(np.isfinite(q)):
+            return {"max_flow_rate_m3_s": None, "pressure_drop_at_max_flow_Pa": None,
+                    "interior": None}
+        i = int(np.nanargmax(q))
+        last = int(np.nonzero(np.isfinite(q))[0][-1])
+        return {"max_flow_rate_m3_s": float(q[i]),
+                "pressure_drop_at_max_flow_Pa": self.points[i].pressure_drop_Pa,
+                "interior": bool(i < last)}
 
     def column(self, name: str) -> FloatArray:
         """A curve column as an array (NaN where the point failed).
@@ -121,39 +144,51 @@ def sweep(
     history: list[tuple[float, FloatArray]] = []
     points: list[SweepPoint] = []
     rest = Channel(wall.x_m, wall.h_rest_m, wall.width_m, wall.inlet_height_m)
-    for dp in dps:
-        rigid = fluid.solve(rest, float(dp), outlet_pressure_Pa)
+
+    def predictor(dp: float) -> FloatArray | None:
         if len(history) >= 2:
             (p0, d0), (p1, d1) = history[-2], history[-1]
-            guess = d1 + (d1 - d0) * (dp - p1) / (p1 - p0) if p1 != p0 else d1
-        elif len(history) == 1:
+            return d1 + (d1 - d0) * (dp - p1) / (p1 - p0) if p1 != p0 else d1
+        if len(history) == 1:
             p1, d1 = history[-1]
-            guess = d1 * (dp / p1) if p1 > 0 else d1
-        else:
-            guess = None
+            return d1 * (dp / p1) if p1 > 0 else d1
+        return None
+
+    def attempt(dp: float) -> CoupledSolution:
         relaxation = relaxation_factory() if relaxation_factory else None
+        return solve_coupled(wall, fluid, dp, outlet_pressure_Pa, settings, relaxation,
+                             predictor(dp))
+
+    for dp in dps:
+        rigid = fluid.solve(rest, float(dp), outlet_pressure_Pa)
+        spent = 0
         try:
-            sol = solve_coupled(wall, fluid, float(dp), outlet_pressure_Pa, settings,
-                                relaxation, guess)
-            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
-                            "converged", sol, "", sol.iterations)
-            history.append((float(dp), sol.displacement_m))
+            sol = attempt(float(dp))
         except CouplingError as err:
-            if guess is not None:  # retry from the last converged state before giving up
-                try:
-                    sol = solve_coupled(wall, fluid, float(dp), outlet_pressure_Pa, settings,
-                                        relaxation, history[-1][1])
-                    pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
-                                    "converged", sol, "", err.iterations + sol.iterations)
-                    history.append((float(dp), sol.displacement_m))
-                    points.append(pt)
-                    if progress:
-                        progress(pt)
-                    continue
-                except CouplingError as err2:
-                    err = err2
+            spent += err.iterations
+            sol, failure = None, err
+            if history and not isinstance(err, ClosureError):
+                # retry with smaller steps: converge intermediate Δp values first
+                for parts in (2, 4, 8):
+                    start = history[-1][0]
+                    try:
+                        for sub in np.linspace(start, float(dp), parts + 1)[1:]:
+                            sol = attempt(float(sub))
+                            spent += sol.iterations
+                            history.append((float(sub), sol.displacement_m))
+                        break
+                    except CouplingError as err2:
+                        spent += err2.iterations
+                        sol, failure = None, err2
+        if sol is not None:
             pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
-                            err.outcome, None, str(err), err.iterations)
+                            "converged", sol, "", spent + sol.iterations if spent else
+                            sol.iterations)
+            if not history or history[-1][0] != float(dp):
+                history.append((float(dp), sol.displacement_m))
+        else:
+            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
+                            failure.outcome, None, str(failure), spent)
         points.append(pt)
         if progress:
             progress(pt)

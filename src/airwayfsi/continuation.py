@@ -56,6 +56,7 @@ def _pressure_jacobians(fluid: FluidModel, channel: Channel, dp: float, ps: floa
     jac = getattr(fluid, "pressure_jacobian", None)
     if jac is not None:
         p_h = jac(channel, dp, ps)
+        p_h = p_h.toarray() if hasattr(p_h, "toarray") else p_h
     else:
         from .fluid.bernoulli import finite_difference_jacobian
 

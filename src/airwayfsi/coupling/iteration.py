@@ -167,7 +167,8 @@ def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_d
         from ..fluid.bernoulli import finite_difference_jacobian
 
         p_h = finite_difference_jacobian(fluid, channel, pressure_drop_Pa, outlet_pressure_Pa)
-    return np.asarray(-compliance @ p_h - np.eye(gap.size))
+    cp = compliance @ p_h  # dense @ sparse (Bernoulli) or dense @ dense
+    return np.asarray(-np.asarray(cp) - np.eye(gap.size))
 
 
 def solve_coupled(

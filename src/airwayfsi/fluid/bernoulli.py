@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+import scipy.sparse as sp
 
 from .base import Channel, FloatArray, FluidSolution
 
@@ -189,8 +190,10 @@ class Bernoulli:
 
     def pressure_jacobian(
         self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
-    ) -> FloatArray:
+    ) -> FloatArray | sp.csr_matrix:
         """``∂p_i/∂h_j`` (Pa/m), shape (n, n), with the separation station held fixed.
+
+        Returned as a sparse matrix (a diagonal plus one column) for the inviscid model.
 
         Analytic for the inviscid model: with ``a = ½ρ(1/A_s² − 1/A0²)``, ``φ² = Δp/a`` and
         ``A_s = c·w·h_m`` (m the minimum station; the outlet station if the jet does not
@@ -213,12 +216,15 @@ class Bernoulli:
         j_s = sep.index_min if sep.inside else x.size - 1
         das_dh = self.separation_coefficient * w if sep.inside else w
         n = x.size
-        jac = np.zeros((n, n))
         k = sep.index_last_attached
         att = np.arange(k + 1)
-        jac[att, j_s] += 0.5 * rho * (1.0 / a0**2 - 1.0 / area[att] ** 2) * dphi2_das * das_dh
-        jac[att, att] += rho * phi2 * w / area[att] ** 3
-        return jac
+        col = 0.5 * rho * (1.0 / a0**2 - 1.0 / area[att] ** 2) * dphi2_das * das_dh
+        diag = rho * phi2 * w / area[att] ** 3
+        # sparse: a diagonal and the column of the station that sets A_s (duplicates add up)
+        return sp.csr_matrix((np.concatenate([col, diag]),
+                              (np.concatenate([att, att]), np.concatenate([np.full(k + 1, j_s),
+                                                                           att]))),
+                             shape=(n, n))
 
 
 def finite_difference_jacobian(

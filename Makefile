@@ -28,12 +28,14 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 install: $(VENV)/.installed
 
 # The paper's in-vitro case at Table 1 (Δp = 600 Pa, c = 1.05, hc = 1.1 mm, E = 8e5 Pa,
-# ν = 0.499), then a sweep of Δp, rigid and deformable walls.
+# ν = 0.499), a sweep of Δp (rigid and deformable walls), then the reproduction report.
 run: install
 	$(BIN)/airwayfsi init invitro --out $(OUT)/invitro.toml --force
 	$(BIN)/airwayfsi run $(OUT)/invitro.toml --out $(OUT)/invitro-table1
 	$(BIN)/airwayfsi sweep $(OUT)/invitro.toml --out $(OUT)/invitro-sweep
-	@echo "Results: $(OUT)/invitro-table1 (one steady state) and $(OUT)/invitro-sweep (Δp sweep)"
+	$(BIN)/airwayfsi reproduce --out $(OUT)/reproduction
+	@echo "Results: $(OUT)/invitro-table1 (one steady state), $(OUT)/invitro-sweep (Δp sweep),"
+	@echo "         $(OUT)/reproduction/report.html (the paper's section 3, checked)"
 
 # Lint, type-check and the whole test suite (slow convergence studies included).
 test: install

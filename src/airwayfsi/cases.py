@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import skfem
@@ -27,7 +27,9 @@ from .coupling import (
     make_relaxation,
     solve_coupled,
 )
+from .coupling.curved_wall import CurvedWall
 from .fluid import Bernoulli, FluidModel
+from .fluid.rnsp_model import RNSP
 from .geometry import InVitroGeometry, mesh_invitro
 from .solid import ElasticMaterial, LinearElasticSolid, SolidState
 from .study import SweepPoint, SweepResult, sweep
@@ -40,6 +42,13 @@ def make_fluid(config: Config) -> FluidModel:
         return Bernoulli(separation_coefficient=f.separation_coefficient,
                          density_kg_m3=f.density_kg_m3, viscosity_Pa_s=f.viscosity_Pa_s,
                          viscous_loss=f.viscous_loss)
+    if f.model == "rnsp":
+        return RNSP(density_kg_m3=f.density_kg_m3, viscosity_Pa_s=f.viscosity_Pa_s,
+                    n_eta=f.rnsp_n_eta, eta_clustering=f.rnsp_eta_clustering,
+                    inlet=f.rnsp_inlet, start_ratio=f.rnsp_start_ratio,
+                    downstream=f.rnsp_downstream, n_x=f.rnsp_n_x, backend=f.rnsp_backend,
+                    pressure_drop_rtol=f.rnsp_pressure_tolerance,
+                    newton_tol=f.rnsp_newton_tolerance)
     raise ValueError(f"fluid.model: unknown model {f.model!r}")
 
 
@@ -59,13 +68,14 @@ class Case:
     ----------
     config : Config
         The resolved configuration.
-    geometry : InVitroGeometry
-        Closed-form geometry.
+    geometry : InVitroGeometry or PalateGeometry
+        Closed-form geometry (in-vitro), or the velum and pharyngeal wall (palate).
     mesh : skfem.MeshTri2
-        Curved quadratic mesh with boundaries ``wetted`` and ``clamped``.
+        Curved quadratic mesh with boundaries ``wetted`` and ``clamped`` (in-vitro), or
+        ``attached``, ``airway`` and ``other`` (palate).
     solid : LinearElasticSolid
         Factorised solid.
-    wall : FEWall
+    wall : FEWall or CurvedWall
         The wall on the fluid grid (compliance operator built).
     fluid : FluidModel
         The fluid model.
@@ -74,10 +84,10 @@ class Case:
     """
 
     config: Config
-    geometry: InVitroGeometry
+    geometry: Any  # InVitroGeometry (invitro) or geometry.palate.PalateGeometry (palate)
     mesh: skfem.Mesh
     solid: LinearElasticSolid
-    wall: FEWall
+    wall: FEWall | CurvedWall
     fluid: FluidModel
     setup_seconds: dict[str, float] = field(default_factory=dict)
 
@@ -130,6 +140,22 @@ class Case:
         """Full displacement and solid-pressure fields of a converged solution."""
         return self.wall.state(solution.fluid.pressure_Pa)
 
+    def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
+        """Case-specific ``summary.json`` entries of a run (``"warnings"``: messages for the
+        user); none for the in-vitro case."""
+        return {}
+
+    def sweep_report(self, result: SweepResult) -> dict[str, Any]:
+        """Case-specific ``summary.json`` entries of a sweep; none for the in-vitro case."""
+        return {}
+
+    def write_outputs(self, directory: Path, solution: CoupledSolution,
+                      state: SolidState) -> None:
+        """Case-specific files of a run, written into ``directory``; none for the in-vitro case."""
+
+    def write_sweep_outputs(self, directory: Path, result: SweepResult) -> None:
+        """Case-specific files of a sweep; none for the in-vitro case."""
+
 
 def _build_invitro(config: Config) -> Case:
     g = config.geometry
@@ -175,7 +201,14 @@ def prepare(case: Case) -> None:
         case.ensure_compliance()
 
 
-_BUILDERS: dict[str, Callable[[Config], Case]] = {"invitro": _build_invitro}
+def _build_palate(config: Config) -> Case:
+    from .palate_case import build_palate_case
+
+    return build_palate_case(config)
+
+
+_BUILDERS: dict[str, Callable[[Config], Case]] = {"invitro": _build_invitro,
+                                                   "palate": _build_palate}
 
 
 def build_case(config: Config) -> Case:

@@ -7,9 +7,10 @@ exits with status 3.
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import typer
 from pydantic import ValidationError
@@ -26,6 +27,9 @@ from .config import (
     load_config,
     with_overrides,
 )
+
+if TYPE_CHECKING:
+    from .cases import Case
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Quasi-static airflow / soft-tissue interaction (hypopnea) simulations.")
@@ -63,6 +67,22 @@ def _load(config: Path, sets: list[str] | None, extra: dict[str, Any] | None = N
         raise  # unreachable
 
 
+def _build(cfg: Config) -> Case:
+    """``build_case``; a geometry that cannot be used (bad contour, mask or wall) exits with 2."""
+    from .cases import build_case
+
+    try:
+        return build_case(cfg)
+    except ConfigError as err:
+        _fail(str(err))
+        raise
+
+
+def _warn(report: dict[str, Any]) -> None:
+    for message in report.get("warnings", []):
+        err_console.print(f"[bold yellow]warning:[/] {message}", highlight=False, markup=True)
+
+
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="Override a parameter, e.g. --set material.youngs_modulus_Pa=5e4 (repeatable).")]
 OutOption = Annotated[Path, typer.Option("--out", "-o", help="Result directory (replaced).")]
@@ -76,13 +96,12 @@ def run(
     dp: Annotated[float | None, typer.Option("--dp", help="Pressure drop Δp (Pa).")] = None,
 ) -> None:
     """One coupled steady state: summary.json, profile.csv, solid.vtu and figures in OUT."""
-    from .cases import build_case
     from .coupling import CouplingError
     from .io import write_run
 
     cfg = _load(config, set_, {"fluid.pressure_drop_Pa": dp} if dp is not None else None)
     with console.status("meshing, assembling and factorising the solid"):
-        case = build_case(cfg)
+        case = _build(cfg)
     t0 = time.perf_counter()
     try:
         sol = case.solve()
@@ -91,10 +110,13 @@ def run(
         raise
     t_solve = time.perf_counter() - t0
     state = case.solid_state(sol)
+    report = case.report(sol, state)
     write_run(out, sol, cfg, case.solid, state, {
         "timing_s": {**case.setup_seconds, "coupled_solve": t_solve},
         "mesh": {"vertices": int(case.mesh.nvertices), "elements": int(case.mesh.nelements),
-                 "dofs": int(case.solid.ndofs)}})
+                 "dofs": int(case.solid.ndofs)}, **report},
+        extra_files=lambda d: case.write_outputs(d, sol, state))
+    _warn(report)
     console.print(
         f"Δp = {sol.pressure_drop_Pa:g} Pa: converged in {sol.iterations} iterations; "
         f"h_c {sol.constriction_height_rest_m * 1e3:.4f} → {sol.constriction_height_m * 1e3:.6f} "
@@ -114,7 +136,6 @@ def sweep(
     points: Annotated[int | None, typer.Option(help="Number of Δp values.")] = None,
 ) -> None:
     """The case over a range of Δp (config [study]), rigid and deformable: curve.csv, figures."""
-    from .cases import build_case
     from .io import write_sweep
     from .study import pressure_range
 
@@ -129,7 +150,7 @@ def sweep(
     st = cfg.study
     dps = pressure_range(st.pressure_drop_min_Pa, st.pressure_drop_max_Pa, st.points)
     with console.status("meshing, assembling and factorising the solid"):
-        case = build_case(cfg)
+        case = _build(cfg)
         if 8 * len(dps) > case.wall.x_m.size:
             case.ensure_compliance()
     t0 = time.perf_counter()
@@ -144,7 +165,10 @@ def sweep(
 
         result = case.sweep(dps, progress=tick)
     t_sweep = time.perf_counter() - t0
-    write_sweep(out, result, cfg, {"timing_s": {**case.setup_seconds, "sweep": t_sweep}})
+    report = case.sweep_report(result)
+    write_sweep(out, result, cfg, {"timing_s": {**case.setup_seconds, "sweep": t_sweep}, **report},
+                extra_files=lambda d: case.write_sweep_outputs(d, result))
+    _warn(report)
     ok = sum(p.converged for p in result.points)
     console.print(f"{ok}/{len(result.points)} points converged in {t_sweep:.2f} s", highlight=False)
     for p in result.points:
@@ -154,11 +178,28 @@ def sweep(
     console.print(f"results written to {out}", highlight=False)
 
 
+def _bernoulli_at_flow_rate(model: Any, channel: Any, flow_rate: float, ps: float) -> Any:
+    """Bernoulli's solution at an imposed flow rate: its Δp(φ) = aφ² + bφ is exact, so two
+    probe solves give a and b (the separation geometry does not depend on Δp)."""
+    phi1 = model.solve(channel, 1.0, ps).flow_rate_m3_s
+    phi2 = model.solve(channel, 4.0, ps).flow_rate_m3_s
+    det = phi1 * phi1 * phi2 - phi2 * phi2 * phi1
+    a = (phi2 - 4.0 * phi1) / det
+    b = (4.0 * phi1 * phi1 - phi2 * phi2) / det
+    return model.solve(channel, a * flow_rate**2 + b * flow_rate, ps)
+
+
 @app.command()
 def fluid(
-    profile: Annotated[Path, typer.Argument(help="Channel table, CSV with header x_m,h_m.")],
-    model: Annotated[Literal["bernoulli"], typer.Option(help="Fluid model.")] = "bernoulli",
-    dp: Annotated[float, typer.Option("--dp", help="Pressure drop Δp = p0 − ps (Pa).")] = 600.0,
+    profile: Annotated[Path, typer.Argument(
+        help="Channel table, CSV with header x_m,h_m (the gap) or x_m,y_lower_m,y_upper_m "
+        "(both walls).")],
+    model: Annotated[Literal["bernoulli", "rnsp"], typer.Option(
+        help="Fluid model.")] = "bernoulli",
+    dp: Annotated[float | None, typer.Option(
+        "--dp", help="Pressure drop Δp = p0 − ps (Pa); 600 unless --flow-rate is given.")] = None,
+    flow_rate: Annotated[float | None, typer.Option(
+        "--flow-rate", help="Imposed flow rate Q (m³/s), instead of --dp.")] = None,
     width: Annotated[float, typer.Option("--width", help="Span width w (m).")] = 0.025,
     c: Annotated[float, typer.Option("--c", help="Separation coefficient c ≥ 1.")] = 1.05,
     rho: Annotated[float, typer.Option("--rho", help="Density (kg/m³).")] = 1.2,
@@ -166,19 +207,44 @@ def fluid(
     viscous_loss: Annotated[bool, typer.Option(
         "--viscous-loss/--no-viscous-loss", help="Add the Poiseuille loss.")] = False,
     outlet_pressure: Annotated[float, typer.Option(help="ps (Pa, gauge).")] = 0.0,
+    start_ratio: Annotated[float, typer.Option(
+        "--start-ratio", help="RNS/P: domain start where h = k·hc upstream of the throat.")] = 5.0,
+    downstream: Annotated[Literal["jet", "recovery"], typer.Option(
+        help="RNS/P downstream of separation: jet (p = ps) or recovery (march on).")] = "jet",
+    inlet: Annotated[Literal["flat", "poiseuille"], typer.Option(
+        help="RNS/P velocity profile at the domain start.")] = "flat",
+    n_eta: Annotated[int, typer.Option("--n-eta", help="RNS/P cross-channel intervals.")] = 100,
+    eta_clustering: Annotated[float, typer.Option(
+        "--eta-clustering", help="RNS/P wall clustering of the cross-channel grid.")] = 1.5,
+    n_x: Annotated[int, typer.Option("--n-x", help="RNS/P marching intervals.")] = 400,
+    backend: Annotated[Literal["numba", "numpy"], typer.Option(
+        help="RNS/P march kernel.")] = "numba",
     out: OutOption = Path("results/fluid"),
 ) -> None:
-    """The fluid model alone on a rigid channel (A0 = w·h of the first row)."""
-    from .fluid import Bernoulli, Channel
-    from .io import ProfileError, read_profile, write_fluid
+    """The fluid model alone on a rigid channel (A0 = w·h of the first row).
 
+    Give the pressure drop (--dp, default 600 Pa) or the flow rate (--flow-rate), not both.
+    """
+    from .fluid import RNSP, Bernoulli, Channel
+    from .fluid.rnsp import RNSPBracketError, RNSPConvergenceError, RNSPResult
+    from .io import ProfileError, read_channel_profile, write_fluid
+
+    if dp is not None and flow_rate is not None:
+        _fail("invalid options: give either --dp or --flow-rate, not both")
+    if flow_rate is not None and not (math.isfinite(flow_rate) and flow_rate > 0):
+        _fail(f"invalid option: --flow-rate must be a finite number > 0 (m³/s), got {flow_rate!r}")
     names = {"pressure_drop_Pa": "--dp", "separation_coefficient": "--c",
              "density_kg_m3": "--rho", "viscosity_Pa_s": "--mu",
-             "outlet_pressure_Pa": "--outlet-pressure"}
+             "outlet_pressure_Pa": "--outlet-pressure", "rnsp_start_ratio": "--start-ratio",
+             "rnsp_n_eta": "--n-eta", "rnsp_eta_clustering": "--eta-clustering",
+             "rnsp_n_x": "--n-x"}
     try:
-        fc = FluidConfig(model=model, pressure_drop_Pa=dp, separation_coefficient=c,
-                         density_kg_m3=rho, viscosity_Pa_s=mu, viscous_loss=viscous_loss,
-                         outlet_pressure_Pa=outlet_pressure)
+        fc = FluidConfig(model=model, pressure_drop_Pa=600.0 if dp is None else dp,
+                         separation_coefficient=c, density_kg_m3=rho, viscosity_Pa_s=mu,
+                         viscous_loss=viscous_loss, outlet_pressure_Pa=outlet_pressure,
+                         rnsp_start_ratio=start_ratio, rnsp_downstream=downstream,
+                         rnsp_inlet=inlet, rnsp_n_eta=n_eta, rnsp_eta_clustering=eta_clustering,
+                         rnsp_n_x=n_x, rnsp_backend=backend)
     except ValidationError as err:
         msgs = [f"{names.get(str(e['loc'][0]), e['loc'][0])} (fluid.{e['loc'][0]}): {e['msg']} "
                 f"(got {e.get('input')!r})" for e in err.errors()]
@@ -187,29 +253,58 @@ def fluid(
     if not 0 < width <= 1.0:
         _fail(f"invalid option: --width (geometry.width_m) must be in (0, 1] m, got {width!r}")
     try:
-        x, h = read_profile(profile)
+        prof = read_channel_profile(profile)
     except ProfileError as err:
         _fail(str(err))
         raise
-    fm = Bernoulli(fc.separation_coefficient, fc.density_kg_m3, fc.viscosity_Pa_s, fc.viscous_loss)
+    x, h = prof.x_m, prof.h_m
+    channel = Channel.from_profile(x, h, width)
+    march: RNSPResult | None = None
     try:
-        sol = fm.solve(Channel.from_profile(x, h, width), fc.pressure_drop_Pa,
-                       fc.outlet_pressure_Pa)
+        if fc.model == "rnsp":
+            rn = RNSP(density_kg_m3=fc.density_kg_m3, viscosity_Pa_s=fc.viscosity_Pa_s,
+                      n_eta=fc.rnsp_n_eta, eta_clustering=fc.rnsp_eta_clustering,
+                      inlet=fc.rnsp_inlet, start_ratio=fc.rnsp_start_ratio,
+                      downstream=fc.rnsp_downstream, n_x=fc.rnsp_n_x, backend=fc.rnsp_backend,
+                      pressure_drop_rtol=fc.rnsp_pressure_tolerance,
+                      newton_tol=fc.rnsp_newton_tolerance)
+            if flow_rate is not None:
+                sol, march = rn.solve_flow_rate_detailed(channel, flow_rate,
+                                                         fc.outlet_pressure_Pa)
+            else:
+                sol, march = rn.solve_detailed(channel, fc.pressure_drop_Pa,
+                                               fc.outlet_pressure_Pa)
+        else:
+            fm = Bernoulli(fc.separation_coefficient, fc.density_kg_m3, fc.viscosity_Pa_s,
+                           fc.viscous_loss)
+            if flow_rate is not None:
+                sol = _bernoulli_at_flow_rate(fm, channel, flow_rate, fc.outlet_pressure_Pa)
+            else:
+                sol = fm.solve(channel, fc.pressure_drop_Pa, fc.outlet_pressure_Pa)
     except ValueError as err:
         _fail(str(err))
         raise
+    except (RNSPConvergenceError, RNSPBracketError) as err:
+        _fail(f"the RNS/P solve failed: {err}", code=3)
+        raise
     write_fluid(out, sol, h, {"width_m": width, "inlet_area_m2": width * float(h[0]),
-                              "profile": str(profile), "fluid": fc.model_dump()})
+                              "imposed": "pressure_drop" if flow_rate is None else "flow_rate",
+                              "profile": str(profile), "fluid": fc.model_dump()},
+                march=march, walls_m=prof.walls_m)
     sep = "none" if sol.separation_x_m is None else f"{sol.separation_x_m:.6g} m"
-    console.print(f"φ = {sol.flow_rate_m3_s:.6g} m³/s, constriction h = "
-                  f"{sol.constriction_height_m:.6g} m at x = {sol.constriction_x_m:.6g} m, "
-                  f"separation at {sep}", highlight=False)
+    console.print(f"Δp = {sol.pressure_drop_Pa:.6g} Pa, φ = {sol.flow_rate_m3_s:.6g} m³/s, "
+                  f"constriction h = {sol.constriction_height_m:.6g} m at x = "
+                  f"{sol.constriction_x_m:.6g} m, separation at {sep}", highlight=False)
+    if march is not None:
+        console.print(f"RNS/P: Re = {march.reynolds_number:.5g}, domain start x = "
+                      f"{sol.extras['rnsp_start_x_m']:.6g} m, peak wall shear "
+                      f"{sol.extras['wall_shear_max_Pa']:.5g} Pa", highlight=False)
     console.print(f"results written to {out}", highlight=False)
 
 
 @app.command()
 def init(
-    case: Annotated[str, typer.Argument(help="Which example: invitro.")] = "invitro",
+    case: Annotated[str, typer.Argument(help="Which example: invitro or palate.")] = "invitro",
     out: Annotated[Path | None, typer.Option("--out", "-o", help="File to write "
                                              "(default CASE.toml; '-' prints).")] = None,
     force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
@@ -231,6 +326,32 @@ def init(
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
     console.print(f"wrote {path}", highlight=False)
+
+
+@app.command()
+def reproduce(
+    out: OutOption = Path("results/reproduction"),
+    quick: Annotated[bool, typer.Option(help="Coarse meshes and few points (a smoke test).")]
+    = False,
+) -> None:
+    """Rebuild every result of the paper's section 3 with a report (report.md, report.html)."""
+    from .reproduce import ReproduceSettings
+    from .reproduce import reproduce as run_reproduction
+
+    settings = (ReproduceSettings(sweep_points=5, mesh={"size_min_m": 4e-4, "size_max_m": 2e-3},
+                                  youngs_moduli_Pa=(5e4, 8e5), gaps_m=(0.8e-3, 1.1e-3),
+                                  separation_coefficients=(1.05, 1.2))
+                if quick else ReproduceSettings())
+    t0 = time.perf_counter()
+    with console.status("reproducing") as status:
+        numbers = run_reproduction(out, settings, progress=lambda msg: status.update(msg))
+    for c in numbers["claims"]:
+        mark = "holds" if c.holds else "DOES NOT HOLD"
+        console.print(f"  [{mark}] {c.statement}", highlight=False, markup=False)
+    for s in numbers["skipped"]:
+        console.print(f"  [not run] {s}", highlight=False, markup=False)
+    console.print(f"report written to {out / 'report.html'} ({time.perf_counter() - t0:.1f} s)",
+                  highlight=False)
 
 
 @app.command()

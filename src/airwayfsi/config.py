@@ -1,7 +1,8 @@
 """Configuration: one master list of parameters, validated, with units in the names.
 
 A case file is TOML. Every section and key below is optional (defaults are the paper's in-vitro
-case, Table 1, and the assumptions of the project's model defaults); unknown keys are errors;
+case, Table 1, and the assumptions of the project's model defaults; with ``case = "palate"`` the
+soft palate's Table 1 values, :data:`PALATE_DEFAULTS`); unknown keys are errors;
 every number has an allowed range. ``load_config`` returns a frozen :class:`Config`;
 ``Config.model_dump()`` is the fully resolved set saved next to every result.
 """
@@ -41,14 +42,41 @@ class MaterialConfig(_Section):
 class FluidConfig(_Section):
     """Reduced fluid model and the imposed pressure drop."""
 
-    model: Literal["bernoulli"] = Field("bernoulli", description="Fluid model.")
+    model: Literal["bernoulli", "rnsp"] = Field(
+        "bernoulli", description="Fluid model: Bernoulli with separation at A = c·Ac, or RNS/P "
+        "(Reduced Navier–Stokes / Prandtl) with a Bernoulli inlet region and jet separation.")
     pressure_drop_Pa: float = Field(600.0, ge=0, le=1e5, description="Δp = p0 − ps (Pa).")
     outlet_pressure_Pa: float = Field(0.0, ge=-1e5, le=1e5, description="ps, gauge (Pa).")
     separation_coefficient: float = Field(1.05, ge=1.0, le=10.0,
-                                          description="c: the jet separates where A = c·Ac (-).")
+                                          description="c: the jet separates where A = c·Ac "
+                                          "(-); Bernoulli only (RNS/P finds its own).")
     density_kg_m3: float = Field(1.2, gt=0, le=2000.0, description="Air density ρ (kg/m³).")
     viscosity_Pa_s: float = Field(1.8e-5, gt=0, le=1.0, description="Dynamic viscosity μ (Pa·s).")
     viscous_loss: bool = Field(False, description="Add the Poiseuille loss −12μφ/w ∫h⁻³dx.")
+    rnsp_start_ratio: float = Field(
+        5.0, ge=1.5, le=100.0, description="RNS/P: the RNS/P domain starts where the gap is "
+        "k·hc upstream of the throat (k, -); Bernoulli carries the pressure upstream of it.")
+    rnsp_downstream: Literal["jet", "recovery"] = Field(
+        "jet", description="RNS/P downstream of separation: a free jet with p = ps from the "
+        "separation point (zero wall shear) on, or the RNS/P march (with FLARE) to the outlet.")
+    rnsp_inlet: Literal["flat", "poiseuille"] = Field(
+        "flat", description="RNS/P velocity profile at the domain start.")
+    rnsp_n_eta: int = Field(100, ge=8, le=20000,
+                            description="RNS/P cross-channel grid intervals (-).")
+    rnsp_eta_clustering: float = Field(
+        1.5, ge=0.0, le=10.0, description="RNS/P tanh clustering of the cross-channel grid "
+        "towards the walls (-, 0 = uniform).")
+    rnsp_n_x: int = Field(400, ge=20, le=100000,
+                          description="RNS/P marching intervals from the domain start to the "
+                          "outlet, spaced in proportion to the local gap (-).")
+    rnsp_backend: Literal["numba", "numpy"] = Field(
+        "numba", description="RNS/P march kernel: compiled (fast) or plain NumPy.")
+    rnsp_pressure_tolerance: float = Field(
+        1e-12, ge=1e-14, le=1e-3, description="RNS/P relative tolerance on Δp of the flow-rate "
+        "root find (-).")
+    rnsp_newton_tolerance: float = Field(
+        1e-8, gt=0, le=1e-3, description="RNS/P Newton tolerance per marching station, on the "
+        "scaled velocity (-).")
 
 
 class MeshConfig(_Section):
@@ -120,16 +148,112 @@ class StudyConfig(_Section):
         return self
 
 
+class PalateConfig(_Section):
+    """Soft-palate geometry (model-defaults §2): the velum facing the posterior pharyngeal wall."""
+
+    source: Literal["default", "polyline", "mask"] = Field(
+        "default", description="Velum: the packaged synthetic velum and pharyngeal wall "
+        "(default), a labelled closed polyline (velum_file, CSV/JSON in mm) or a PNG mask.")
+    velum_file: str = Field("", description="Velum polyline or mask file (relative to the case "
+                            "file); polyline columns x_mm,y_mm,boundary (attached/airway/other).")
+    pharynx_file: str = Field("", description="Posterior pharyngeal wall, an open polyline "
+                              "x_mm,y_mm (CSV/JSON); empty: the packaged one (source default).")
+    pixel_size_mm: float | None = Field(None, gt=0, le=10.0,
+                                        description="Mask pixel size (mm); required for a mask.")
+    velum_level: int = Field(255, ge=0, le=255, description="Mask grey level of the velum.")
+    attachment_level: int | None = Field(
+        None, ge=0, le=255, description="Mask grey level of the pixels marking the hard palate "
+        "at the root (or give attachment_points_mm).")
+    attachment_points_mm: list[list[float]] | None = Field(
+        None, description="Mask: two points [[x, y], [x, y]] (mm) bounding the attached root.")
+    airway_points_mm: list[list[float]] | None = Field(
+        None, description="Mask: two points (mm) bounding the airway surface; default: the half "
+        "of the contour between the root and the tip nearer to the pharyngeal wall.")
+    gap_m: float = Field(8.5e-3, gt=0, le=0.1, description="Minimum gap at rest hc between the "
+                         "airway surface and the pharyngeal wall (m).")
+    place_pharynx: bool = Field(True, description="Translate the pharyngeal wall so the minimum "
+                                "gap at rest is gap_m; false: keep the files' positions and report "
+                                "the gap.")
+    width_m: float = Field(0.03, gt=0, le=1.0, description="Spanwise channel width w (m).")
+    inlet_height_m: float | None = Field(
+        None, gt=0, le=10.0, description="Upstream channel height H0, A0 = w·H0 (m); default "
+        "the gap at rest at the first station (the channel's inlet).")
+    reference_pressure_Pa: float | None = Field(
+        None, ge=-1e5, le=1e5, description="Pressure on the non-airway faces (Pa); default ps.")
+    flow: Literal["inspiration", "expiration"] = Field(
+        "inspiration", description="Inspiration: upstream at the root (nasopharynx), downstream "
+        "past the tip; expiration: the reverse.")
+    smoothing_mm: float | None = Field(
+        None, ge=0, le=10.0, description="Gaussian smoothing width along the contour (mm); "
+        "default 0 for polylines, one pixel for masks.")
+    corner_angle_deg: float = Field(35.0, gt=0, lt=180.0, description="Polyline vertices turning "
+                                    "by more than this are kept as corners (deg).")
+    max_displacement_ratio: float = Field(
+        0.3, gt=0, le=10.0, description="Small-deformation warning above this max |u| / local "
+        "thickness (-).")
+    max_strain: float = Field(0.05, gt=0, le=10.0,
+                              description="Small-deformation warning above this max principal "
+                              "strain (-).")
+
+    @model_validator(mode="after")
+    def _inputs(self) -> PalateConfig:
+        if self.source != "default" and not self.velum_file:
+            raise ValueError(f"velum_file is required for source = {self.source!r}")
+        if self.source != "default" and not self.pharynx_file:
+            raise ValueError(f"pharynx_file is required for source = {self.source!r}")
+        if self.source == "mask":
+            if self.pixel_size_mm is None:
+                raise ValueError("pixel_size_mm is required for source = 'mask'")
+            if self.attachment_level is None and self.attachment_points_mm is None:
+                raise ValueError("a mask needs attachment_level or attachment_points_mm")
+        for name in ("attachment_points_mm", "airway_points_mm"):
+            v = getattr(self, name)
+            if v is not None and (len(v) != 2 or any(len(pt) != 2 for pt in v)):
+                raise ValueError(f"{name} must be two points [[x, y], [x, y]] (mm)")
+        return self
+
+
+#: Defaults of the soft-palate case (Table 1 and model-defaults §2) where they differ from the
+#: in-vitro ones; keys the case file sets win.
+PALATE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "material": {"youngs_modulus_Pa": 5.0e4},
+    "fluid": {"pressure_drop_Pa": 70.0, "separation_coefficient": 1.2},
+    "mesh": {"size_min_m": 4.0e-4, "size_max_m": 1.0e-3, "refine_distance_m": 5.0e-3},
+    "study": {"pressure_drop_max_Pa": 150.0},
+}
+
+
 class Config(_Section):
     """A complete case."""
 
-    case: Literal["invitro"] = Field("invitro", description="Which geometry.")
+    case: Literal["invitro", "palate"] = Field("invitro", description="Which geometry.")
     geometry: GeometryConfig = GeometryConfig()
+    palate: PalateConfig = PalateConfig()
     material: MaterialConfig = MaterialConfig()
     fluid: FluidConfig = FluidConfig()
     mesh: MeshConfig = MeshConfig()
     coupling: CouplingConfig = CouplingConfig()
     study: StudyConfig = StudyConfig()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _case_defaults(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("case") == "palate":
+            data = dict(data)
+            for section, values in PALATE_DEFAULTS.items():
+                given = data.get(section, {})
+                if isinstance(given, dict):
+                    data[section] = {**values, **given}
+        return data
+
+    @model_validator(mode="after")
+    def _case_sections(self) -> Config:
+        if self.case == "palate" and self.geometry != GeometryConfig():
+            raise ValueError("[geometry] is the in-vitro geometry; for case = 'palate' use "
+                             "[palate]")
+        if self.case == "invitro" and self.palate != PalateConfig():
+            raise ValueError("[palate] applies to case = 'palate' only")
+        return self
 
 
 class ConfigError(ValueError):
@@ -168,6 +292,12 @@ def load_config(path: str | Path) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"invalid TOML in {p}: {err}") from None
+    palate = data.get("palate")
+    if isinstance(palate, dict):  # files are relative to the case file
+        for key in ("velum_file", "pharynx_file"):
+            value = palate.get(key)
+            if isinstance(value, str) and value and not Path(value).is_absolute():
+                palate[key] = str((p.parent / value).resolve())
     return config_from_dict(data, str(p))
 
 
@@ -185,19 +315,20 @@ def with_overrides(config: Config, overrides: dict[str, Any]) -> Config:
 
 def example_toml(case: str = "invitro") -> str:
     """A commented example case file listing every parameter with its default and meaning."""
-    if case != "invitro":
-        raise ConfigError(f"unknown case {case!r}; available: invitro")
-    cfg = Config()
+    titles = {"invitro": "the in-vitro setup", "palate": "the soft palate (velum) case"}
+    if case not in titles:
+        raise ConfigError(f"unknown case {case!r}; available: {', '.join(titles)}")
+    cfg = config_from_dict({"case": case})
     out = [
-        "# airwayfsi case file: the in-vitro setup of Chouly et al. (Table 1).",
+        f"# airwayfsi case file: {titles[case]} of Chouly et al. (Table 1).",
         "# Every key is optional; the values shown are the defaults. SI units throughout.",
-        "# Run:   airwayfsi run invitro.toml --out results/run",
-        "#        airwayfsi sweep invitro.toml --out results/sweep",
+        f"# Run:   airwayfsi run {case}.toml --out results/run",
+        f"#        airwayfsi sweep {case}.toml --out results/sweep",
         "",
         f'case = "{cfg.case}"',
     ]
     for name, field in Config.model_fields.items():
-        if name == "case":
+        if name == "case" or name == {"invitro": "palate", "palate": "geometry"}[case]:
             continue
         section = getattr(cfg, name)
         out += ["", f"[{name}]"]
@@ -211,7 +342,9 @@ def example_toml(case: str = "invitro") -> str:
                 for attr, sym in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
                     if getattr(m, attr, None) is not None:
                         rng.append(f"{sym} {getattr(m, attr)}")
-            if isinstance(value, bool):
+            if value is None:
+                text = "# unset"
+            elif isinstance(value, bool):
                 text = "true" if value else "false"
             elif isinstance(value, str):
                 text = f'"{value}"'
@@ -220,6 +353,7 @@ def example_toml(case: str = "invitro") -> str:
             comment = f.description or ""
             if rng:
                 comment += f" Allowed: {', '.join(rng)}."
-            out.append(f"{key} = {text}  # {comment}")
+            out.append(f"# {key} =  # (unset) {comment}" if value is None
+                       else f"{key} = {text}  # {comment}")
         _ = field
     return "\n".join(out) + "\n"

@@ -13,8 +13,9 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,7 @@ from ._version import __version__
 from .config import Config
 from .coupling import CoupledSolution
 from .fluid.base import FluidSolution
+from .fluid.rnsp import RNSPResult
 from .solid import LinearElasticSolid, SolidState
 from .study import SweepResult
 
@@ -92,6 +94,7 @@ def summary(solution: CoupledSolution, config: Config | None,
         / solution.constriction_height_rest_m,
         "constriction_x_m": f.constriction_x_m,
         "separation_x_m": f.separation_x_m,
+        **shear_summary(f),
         "max_displacement_m": float(np.max(np.abs(solution.displacement_m))),
         "max_gap_reduction_m": float(np.max(solution.displacement_m)),
         "converged": solution.converged,
@@ -109,6 +112,27 @@ def summary(solution: CoupledSolution, config: Config | None,
     return data
 
 
+def shear_summary(sol: FluidSolution) -> dict[str, Any]:
+    """``reattachment_x_m``, ``wall_shear_max_Pa`` and ``flare_active`` (any station) of a
+    fluid solution; None where the model does not provide them (e.g. Bernoulli)."""
+    tau_max = sol.extras.get("wall_shear_max_Pa")
+    if tau_max is None and sol.wall_shear_lower_Pa is not None:
+        walls = [t for t in (sol.wall_shear_lower_Pa, sol.wall_shear_upper_Pa) if t is not None]
+        tau_max = float(np.nanmax(np.maximum.reduce(walls)))
+    return {
+        "reattachment_x_m": sol.reattachment_x_m,
+        "wall_shear_max_Pa": tau_max,
+        "flare_active": None if sol.flare_active is None else bool(np.any(sol.flare_active)),
+    }
+
+
+def shear_columns(sol: FluidSolution) -> dict[str, Any]:
+    """``tau_lower_Pa``, ``tau_upper_Pa`` columns of profile.csv when the model gives shear."""
+    if sol.wall_shear_lower_Pa is None or sol.wall_shear_upper_Pa is None:
+        return {}
+    return {"tau_lower_Pa": sol.wall_shear_lower_Pa, "tau_upper_Pa": sol.wall_shear_upper_Pa}
+
+
 def fluid_summary(sol: FluidSolution, extra: dict[str, Any]) -> dict[str, Any]:
     """The ``summary.json`` content of a fluid-only run."""
     return {
@@ -117,6 +141,7 @@ def fluid_summary(sol: FluidSolution, extra: dict[str, Any]) -> dict[str, Any]:
         "constriction_height_m": sol.constriction_height_m,
         "constriction_x_m": sol.constriction_x_m,
         "separation_x_m": sol.separation_x_m,
+        **shear_summary(sol),
         "fluid_model": sol.model,
         **{k: v for k, v in sol.extras.items()},
         "airwayfsi_version": __version__,
@@ -159,7 +184,8 @@ def write_vtu(path: Path, solid: LinearElasticSolid, state: SolidState) -> None:
 
 def write_run(out: str | Path, solution: CoupledSolution, config: Config,
               solid: LinearElasticSolid | None, state: SolidState | None,
-              extra: dict[str, Any] | None = None) -> Path:
+              extra: dict[str, Any] | None = None,
+              extra_files: Callable[[Path], None] | None = None) -> Path:
     """Write one coupled steady state: summary.json, profile.csv, config.json, solid.vtu, PNGs."""
     from . import plotting
 
@@ -168,11 +194,17 @@ def write_run(out: str | Path, solution: CoupledSolution, config: Config,
         write_json(tmp / "config.json", config.model_dump())
         write_csv(tmp / "profile.csv", {
             "x_m": solution.x_m, "h_rest_m": solution.h_rest_m, "h_m": solution.gap_m,
-            "p_Pa": solution.fluid.pressure_Pa, "p_rigid_Pa": solution.rigid.pressure_Pa})
+            "p_Pa": solution.fluid.pressure_Pa, "p_rigid_Pa": solution.rigid.pressure_Pa,
+            **shear_columns(solution.fluid)})
         if solid is not None and state is not None:
             write_vtu(tmp / "solid.vtu", solid, state)
         plotting.save(plotting.wall_figure(solution), tmp / "wall.png")
         plotting.save(plotting.pressure_figure(solution), tmp / "pressure.png")
+        if solution.fluid.wall_shear_lower_Pa is not None:
+            plotting.save(plotting.wall_shear_figure(solution.fluid, solution.rigid),
+                          tmp / "wall_shear.png")
+        if extra_files is not None:  # case-specific files (e.g. the palate's contour.csv)
+            extra_files(tmp)
     return Path(out)
 
 
@@ -191,7 +223,8 @@ def curve_columns(result: SweepResult) -> dict[str, Any]:
 
 
 def write_sweep(out: str | Path, result: SweepResult, config: Config,
-                extra: dict[str, Any] | None = None) -> Path:
+                extra: dict[str, Any] | None = None,
+                extra_files: Callable[[Path], None] | None = None) -> Path:
     """Write a sweep: curve.csv, summary.json (with failed points), config.json, fig-8/9 PNGs."""
     from . import plotting
 
@@ -212,18 +245,37 @@ def write_sweep(out: str | Path, result: SweepResult, config: Config,
         })
         plotting.save(plotting.constriction_figure(result), tmp / "constriction_height.png")
         plotting.save(plotting.flow_rate_figure(result), tmp / "flow_rate.png")
+        if extra_files is not None:
+            extra_files(tmp)
     return Path(out)
 
 
 def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
-                extra: dict[str, Any]) -> Path:
-    """Write a fluid-only run: summary.json and profile.csv (x_m,h_m,p_Pa), and p(x) PNG."""
+                extra: dict[str, Any], march: RNSPResult | None = None,
+                walls_m: tuple[np.ndarray, np.ndarray] | None = None) -> Path:
+    """Write a fluid-only run: summary.json, profile.csv and figures.
+
+    profile.csv has ``x_m,h_m,p_Pa``, then ``tau_lower_Pa,tau_upper_Pa`` when the model gives
+    the wall shear, then ``y_lower_m,y_upper_m`` when the profile gave both walls
+    (``walls_m``). Figures: p(x) (``pressure.png``); with shear, τ(x) (``wall_shear.png``);
+    with an RNS/P march, velocity profiles at a few stations (``velocity.png``).
+    """
     from . import plotting
 
+    columns: dict[str, Any] = {"x_m": sol.x_m, "h_m": h_m, "p_Pa": sol.pressure_Pa,
+                               **shear_columns(sol)}
+    if walls_m is not None:
+        columns.update({"y_lower_m": walls_m[0], "y_upper_m": walls_m[1]})
     with atomic_directory(out) as tmp:
         write_json(tmp / "summary.json", fluid_summary(sol, extra))
-        write_csv(tmp / "profile.csv", {"x_m": sol.x_m, "h_m": h_m, "p_Pa": sol.pressure_Pa})
+        write_csv(tmp / "profile.csv", columns)
         plotting.save(plotting.fluid_figure(sol, h_m), tmp / "pressure.png")
+        if sol.wall_shear_lower_Pa is not None:
+            plotting.save(plotting.wall_shear_figure(sol), tmp / "wall_shear.png")
+        if march is not None:
+            lower = None if walls_m is None else (sol.x_m, walls_m[0])
+            plotting.save(plotting.velocity_profiles_figure(march, sol, lower_wall_m=lower),
+                          tmp / "velocity.png")
     return Path(out)
 
 
@@ -231,11 +283,42 @@ class ProfileError(ValueError):
     """A channel profile table that cannot be used (the message names the row and column)."""
 
 
-def read_profile(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a channel profile CSV with header ``x_m,h_m`` (m); the first row is the inlet.
+@dataclass(frozen=True)
+class ChannelProfile:
+    """A channel table: stations, gap and, for a two-wall table, both walls (m).
 
-    Returns ``(x_m, h_m)``. Rows must be numeric, x strictly increasing, h > 0, at least 3 rows.
-    Blank lines and lines starting with ``#`` are ignored.
+    Attributes
+    ----------
+    x_m, h_m : (n,) arrays
+        Stations (strictly increasing) and gap (> 0).
+    y_lower_m, y_upper_m : (n,) arrays or None
+        The walls of an ``x_m,y_lower_m,y_upper_m`` table (``h = y_upper − y_lower``); None
+        for an ``x_m,h_m`` table.
+    """
+
+    x_m: np.ndarray
+    h_m: np.ndarray
+    y_lower_m: np.ndarray | None = None
+    y_upper_m: np.ndarray | None = None
+
+    @property
+    def walls_m(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(y_lower_m, y_upper_m)`` of a two-wall table, else None."""
+        if self.y_lower_m is None or self.y_upper_m is None:
+            return None
+        return self.y_lower_m, self.y_upper_m
+
+
+_GAP_HEADER = ["x_m", "h_m"]
+_WALLS_HEADER = ["x_m", "y_lower_m", "y_upper_m"]
+
+
+def read_channel_profile(path: str | Path) -> ChannelProfile:
+    """Read a channel profile CSV: header ``x_m,h_m`` (the gap) or ``x_m,y_lower_m,y_upper_m``
+    (both walls), all in m; the first row is the inlet.
+
+    Rows must be numeric, x strictly increasing, the gap > 0, at least 3 rows. Blank lines and
+    lines starting with ``#`` are ignored. Raises :class:`ProfileError` naming the line.
     """
     p = Path(path)
     try:
@@ -245,31 +328,60 @@ def read_profile(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     rows = [(i + 1, line) for i, line in enumerate(text.splitlines())
             if line.strip() and not line.lstrip().startswith("#")]
     if not rows:
-        raise ProfileError(f"{p}: empty profile; expected a header 'x_m,h_m' and data rows")
+        raise ProfileError(f"{p}: empty profile; expected a header 'x_m,h_m' (or "
+                           "'x_m,y_lower_m,y_upper_m') and data rows")
     header = [c.strip() for c in rows[0][1].split(",")]
-    if header[:2] != ["x_m", "h_m"] or len(header) != 2:
-        raise ProfileError(f"{p} line {rows[0][0]}: header must be 'x_m,h_m', got "
-                           f"{rows[0][1].strip()!r}")
+    if header not in (_GAP_HEADER, _WALLS_HEADER):
+        raise ProfileError(f"{p} line {rows[0][0]}: header must be 'x_m,h_m' or "
+                           f"'x_m,y_lower_m,y_upper_m', got {rows[0][1].strip()!r}")
+    walls = header == _WALLS_HEADER
+    ncol = len(header)
+    names = "x_m, y_lower_m and y_upper_m" if walls else "x_m and h_m"
     xs: list[float] = []
     hs: list[float] = []
+    lower: list[float] = []
+    upper: list[float] = []
     for lineno, line in rows[1:]:
         cells = [c.strip() for c in line.split(",")]
-        if len(cells) != 2:
-            raise ProfileError(f"{p} line {lineno}: expected 2 columns (x_m,h_m), got {len(cells)}")
+        if len(cells) != ncol:
+            raise ProfileError(f"{p} line {lineno}: expected {ncol} columns "
+                               f"({','.join(header)}), got {len(cells)}")
         try:
-            x, h = float(cells[0]), float(cells[1])
+            values = [float(c) for c in cells]
         except ValueError:
-            raise ProfileError(f"{p} line {lineno}: x_m and h_m must be numbers, got "
+            raise ProfileError(f"{p} line {lineno}: {names} must be numbers, got "
                                f"{line.strip()!r}") from None
-        if not (math.isfinite(x) and math.isfinite(h)):
-            raise ProfileError(f"{p} line {lineno}: x_m and h_m must be finite")
-        if h <= 0:
-            raise ProfileError(f"{p} line {lineno}: h_m must be > 0 (m), got {h!r}")
+        if not all(math.isfinite(v) for v in values):
+            raise ProfileError(f"{p} line {lineno}: {names} must be finite")
+        x = values[0]
+        if walls:
+            h = values[2] - values[1]
+            if h <= 0:
+                raise ProfileError(f"{p} line {lineno}: the gap y_upper_m - y_lower_m must be "
+                                   f"> 0 (m), got {h!r}")
+        else:
+            h = values[1]
+            if h <= 0:
+                raise ProfileError(f"{p} line {lineno}: h_m must be > 0 (m), got {h!r}")
         if xs and x <= xs[-1]:
             raise ProfileError(f"{p} line {lineno}: x_m must be strictly increasing, got {x!r} "
                                f"after {xs[-1]!r}")
         xs.append(x)
         hs.append(h)
+        lower.append(values[1])
+        upper.append(values[-1])
     if len(xs) < 3:
         raise ProfileError(f"{p}: at least 3 data rows are needed, got {len(xs)}")
-    return np.asarray(xs), np.asarray(hs)
+    x_arr, h_arr = np.asarray(xs), np.asarray(hs)
+    if not walls:
+        return ChannelProfile(x_arr, h_arr)
+    return ChannelProfile(x_arr, h_arr, np.asarray(lower), np.asarray(upper))
+
+
+def read_profile(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a channel profile CSV (see :func:`read_channel_profile`); returns ``(x_m, h_m)``.
+
+    A two-wall table ``x_m,y_lower_m,y_upper_m`` gives its gap ``h = y_upper − y_lower``.
+    """
+    prof = read_channel_profile(path)
+    return prof.x_m, prof.h_m

@@ -16,7 +16,10 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from .coupling import CoupledSolution  # noqa: E402
 from .fluid.base import FluidSolution  # noqa: E402
+from .fluid.rnsp import RNSPResult  # noqa: E402
 from .study import SweepResult  # noqa: E402
+
+_MODEL_LABELS = {"bernoulli": "Bernoulli", "rnsp": "RNS/P"}
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 130) -> None:
@@ -91,7 +94,9 @@ def constriction_figure(result: SweepResult) -> Figure:
     dp = result.column("pressure_drop_Pa")
     ratio = result.column("constriction_height_ratio")
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
-    ax.plot(dp, ratio, "b-o", ms=3, label="Bernoulli")
+    models = {pt.solution.fluid.model for pt in result.points if pt.solution is not None}
+    name = models.pop() if len(models) == 1 else "bernoulli"
+    ax.plot(dp, ratio, "b-o", ms=3, label=_MODEL_LABELS.get(name, name))
     ax.set_xlabel("Δp (Pa)")
     ax.set_ylabel("h_c / h_c,rest")
     ax.set_title("Normalised constriction height")
@@ -109,6 +114,95 @@ def flow_rate_figure(result: SweepResult) -> Figure:
     ax.set_xlabel("Δp (Pa)")
     ax.set_ylabel("φ (L/s)")
     ax.set_title("Flow rate vs pressure drop")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def wall_shear_figure(sol: FluidSolution, rigid: FluidSolution | None = None) -> Figure:
+    """Wall shear τ(x) on both walls (Pa), with the RNS/P domain start and separation marked.
+
+    ``rigid`` adds the rigid-wall shear (dashed) of a coupled run. The model gives zero shear
+    where it is inviscid (upstream of the RNS/P domain, downstream of jet separation).
+    """
+    if sol.wall_shear_lower_Pa is None or sol.wall_shear_upper_Pa is None:
+        raise ValueError(f"the {sol.model} solution has no wall shear")
+    x = sol.x_m * 1e3
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    if rigid is not None and rigid.wall_shear_lower_Pa is not None:
+        ax.plot(x, rigid.wall_shear_lower_Pa, "k--", lw=1, label="rigid")
+    ax.plot(x, sol.wall_shear_lower_Pa, "m-", label="lower wall")
+    ax.plot(x, sol.wall_shear_upper_Pa, "c:", label="upper wall")
+    start = sol.extras.get("rnsp_start_x_m")
+    if start is not None:
+        ax.axvline(start * 1e3, color="0.5", ls="-.", lw=1, label="RNS/P domain start")
+    if sol.separation_x_m is not None:
+        ax.axvline(sol.separation_x_m * 1e3, color="0.6", ls=":", label="separation")
+    if sol.reattachment_x_m is not None:
+        ax.axvline(sol.reattachment_x_m * 1e3, color="0.3", ls=":", label="reattachment")
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("τ (Pa)")
+    ax.set_title(f"Wall shear ({_MODEL_LABELS.get(sol.model, sol.model)}), "
+                 f"Δp = {sol.pressure_drop_Pa:.4g} Pa")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def velocity_profiles_figure(march: RNSPResult, sol: FluidSolution | None = None,
+                             stations_m: list[float] | None = None,
+                             lower_wall_m: tuple[np.ndarray, np.ndarray] | None = None
+                             ) -> Figure:
+    """Streamwise velocity profiles u(y) of an RNS/P march at a few stations.
+
+    Default stations: the RNS/P domain start, halfway to the throat, the throat, and the
+    separation point (or the end of the march). y is measured from the lower wall, or is the
+    physical height when ``lower_wall_m = (x, y_lower)`` is given (interpolated linearly).
+    """
+    x = march.x_m
+    if stations_m is None:
+        gap = march.y_upper_m - march.y_lower_m
+        x_throat = float(x[int(np.argmin(gap))])
+        last = sol.separation_x_m if sol is not None and sol.separation_x_m is not None \
+            else float(x[-1])
+        stations_m = [float(x[0]), 0.5 * (float(x[0]) + x_throat), x_throat, min(last, x[-1])]
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for xs in stations_m:
+        y, u = march.profile_at(xs)
+        y = y - np.interp(xs, march.x_m, march.y_lower_m)
+        if lower_wall_m is not None:
+            y = y + np.interp(xs, lower_wall_m[0], lower_wall_m[1])
+        ax.plot(u, y * 1e3, label=f"x = {xs * 1e3:.3g} mm")
+    ax.axvline(0.0, color="k", lw=0.5)
+    ax.set_xlabel("u (m/s)")
+    ax.set_ylabel("y (mm)" if lower_wall_m is not None else "distance from the lower wall (mm)")
+    ax.set_title(f"RNS/P velocity profiles, Q = {march.flow_rate_m3_s * 1e3:.4g} L/s, "
+                 f"Re = {march.reynolds_number:.4g}")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def constriction_comparison_figure(bernoulli: SweepResult, rnsp: SweepResult) -> Figure:
+    """The paper's figure 8: h_c / h_c,rest vs Δp, Bernoulli (blue) and RNS/P (magenta)."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    for result, style, label in ((bernoulli, "b-o", "Bernoulli"), (rnsp, "m-s", "RNS/P")):
+        ax.plot(result.column("pressure_drop_Pa"), result.column("constriction_height_ratio"),
+                style, ms=3, label=label)
+    # the narrowings 1 − h_c/h_c,rest at the Δp both sweeps share, as a ratio
+    dp_b, dp_r = bernoulli.column("pressure_drop_Pa"), rnsp.column("pressure_drop_Pa")
+    common = np.intersect1d(dp_b, dp_r)
+    n_b = 1 - bernoulli.column("constriction_height_ratio")[np.isin(dp_b, common)]
+    n_r = 1 - rnsp.column("constriction_height_ratio")[np.isin(dp_r, common)]
+    ok = np.isfinite(n_b) & np.isfinite(n_r) & (n_b > 0)
+    if np.any(ok):
+        ratio = n_r[ok] / n_b[ok]
+        ax.text(0.03, 0.05, f"narrowing RNS/P / Bernoulli: {ratio.min():.4f}–{ratio.max():.4f}",
+                transform=ax.transAxes, fontsize=8)
+    ax.set_xlabel("Δp (Pa)")
+    ax.set_ylabel("h_c / h_c,rest")
+    ax.set_title("Normalised constriction height, Bernoulli and RNS/P")
     ax.grid(alpha=0.3)
     ax.legend()
     return fig

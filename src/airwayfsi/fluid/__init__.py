@@ -2,5 +2,6 @@
 
 from .base import Channel, FluidModel, FluidSolution
 from .bernoulli import Bernoulli, find_separation
+from .rnsp_model import RNSP
 
-__all__ = ["Bernoulli", "Channel", "FluidModel", "FluidSolution", "find_separation"]
+__all__ = ["RNSP", "Bernoulli", "Channel", "FluidModel", "FluidSolution", "find_separation"]

@@ -1,0 +1,273 @@
+r"""A finite-element wall facing a curved rigid opposite wall (e.g. the velum and the pharynx).
+
+The fluid grid is the wetted boundary's displacement-basis nodes ``w_i`` (vertices and P2
+mid-edge nodes), chained along the boundary from its upstream end. The streamwise coordinate
+``s``, the gap at rest ``h`` and the gap directions ``e_i`` come from
+:func:`airwayfsi.geometry.channel.curved_channel` (closest points on the opposite wall, the
+centreline through the gap midpoints). To first order the gap closes by
+
+.. math::  d_i = u(w_i)\cdot e_i ,
+
+the change of the distance from the moved wall point to the rigid opposite wall.
+
+**Load.** The wall pressure ``p_i`` acts on the wetted boundary as the traction ``−p n``, ``p``
+piecewise linear in the arclength σ along the boundary between the stations (each facet holds
+three stations, so the interpolation never leaves a facet). The other faces listed in
+``reference_boundaries`` carry the uniform reference pressure ``p_ref`` (traction
+``−p_ref n``); boundaries not listed (the clamped one) carry nothing. So the solid load is
+``f = G p + p_ref g`` and
+
+.. math::  d = C p + d_\mathrm{ref}, \qquad C = S K^{-1} G, \qquad
+           d_\mathrm{ref} = p_\mathrm{ref}\, S K^{-1} g,
+
+affine in ``p`` with a dense compliance matrix ``C`` built once (one factorised solve per
+station) as for :class:`~airwayfsi.coupling.wall.FEWall`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+import skfem
+
+from ..fluid.base import FloatArray
+from ..geometry.channel import CurvedChannel, curved_channel
+from ..solid import LinearElasticSolid, SolidState
+from ..solid.elasticity import FACET_INTORDER, hat_weights
+
+
+class BoundaryChain:
+    """The displacement nodes of an open boundary, in order along it.
+
+    Attributes
+    ----------
+    points_m : (2, n) array
+        Node positions (vertices and mid-edge nodes alternate), from the upstream end.
+    dofs_x, dofs_y : (n,) int arrays
+        Their displacement dofs.
+    sigma_m : (n,) array
+        Arclength along the chain (sum of chords node to node, m).
+    facets : (nf,) int array
+        Boundary facets in chain order; facet ``k`` holds nodes ``2k, 2k+1, 2k+2``.
+    """
+
+    def __init__(self, solid: LinearElasticSolid, boundary: str,
+                 upstream_point_m: Sequence[float] | FloatArray) -> None:
+        mesh = solid.mesh
+        facets = np.asarray((mesh.boundaries or {})[boundary])
+        b = solid.basis_u
+        if not b.facet_dofs.size:
+            raise ValueError("BoundaryChain needs a quadratic (P2) displacement basis")
+        adj: dict[int, list[tuple[int, int]]] = {}
+        for f in facets.tolist():
+            v0, v1 = int(mesh.facets[0, f]), int(mesh.facets[1, f])
+            adj.setdefault(v0, []).append((f, v1))
+            adj.setdefault(v1, []).append((f, v0))
+        ends = [v for v, lst in adj.items() if len(lst) == 1]
+        if len(ends) != 2 or any(len(lst) > 2 for lst in adj.values()):
+            raise ValueError(f"boundary {boundary!r} must be one open curve (found "
+                             f"{len(ends)} ends)")
+        up = np.asarray(upstream_point_m, dtype=float)
+        pv = mesh.p
+        ends.sort(key=lambda v: float(np.hypot(*(pv[:, v] - up))))
+        order_v = [ends[0]]
+        order_f: list[int] = []
+        prev_f = -1
+        while len(order_f) < facets.size:
+            v = order_v[-1]
+            f, w = next((f, w) for f, w in adj[v] if f != prev_f)
+            order_f.append(f)
+            order_v.append(w)
+            prev_f = f
+        nodes_x, nodes_y = [], []
+        for k, f in enumerate(order_f):
+            v = order_v[k]
+            nodes_x += [int(b.nodal_dofs[0, v]), int(b.facet_dofs[0, f])]
+            nodes_y += [int(b.nodal_dofs[1, v]), int(b.facet_dofs[1, f])]
+        nodes_x.append(int(b.nodal_dofs[0, order_v[-1]]))
+        nodes_y.append(int(b.nodal_dofs[1, order_v[-1]]))
+        self.dofs_x = np.array(nodes_x)
+        self.dofs_y = np.array(nodes_y)
+        self.points_m: FloatArray = b.doflocs[:, self.dofs_x].copy()
+        self.sigma_m: FloatArray = np.concatenate(
+            [[0.0], np.cumsum(np.hypot(*np.diff(self.points_m, axis=1)))])
+        self.facets = np.array(order_f)
+
+
+def chain_pressure_operator(solid: LinearElasticSolid, chain: BoundaryChain) -> sp.csr_matrix:
+    """``G`` (ndofs × n): the load of the traction ``−p n`` with ``p`` piecewise linear in the
+    arclength σ between the chain's nodes, ``G @ p_nodes``."""
+    fb = skfem.FacetBasis(solid.mesh, solid.basis_u.elem, facets=chain.facets,
+                          intorder=FACET_INTORDER)
+    n = np.asarray(fb.normals)
+    nq_total = fb.dx.size
+    cols = np.arange(nq_total).reshape(fb.dx.shape)
+    rows_l, cols_l, vals_l = [], [], []
+    for i in range(fb.Nbfun):
+        phi = np.asarray(fb.basis[i][0])
+        vals_l.append((-np.einsum("ifq,ifq->fq", n, phi) * fb.dx).ravel())
+        rows_l.append(np.broadcast_to(fb.element_dofs[i][:, None], fb.dx.shape).ravel())
+        cols_l.append(cols.ravel())
+    L = sp.csr_matrix((np.concatenate(vals_l), (np.concatenate(rows_l), np.concatenate(cols_l))),
+                      shape=(solid.ndofs, nq_total))
+    # arclength of each quadrature point: projection on the chords a–m and m–b of its facet
+    xq = np.asarray(fb.global_coordinates())  # (2, nf, nq)
+    k = np.arange(chain.facets.size)
+    sig = np.empty(xq.shape[1:])
+    best = np.full(xq.shape[1:], np.inf)
+    for j0 in (0, 1):
+        a = chain.points_m[:, 2 * k + j0][:, :, None]
+        c = chain.points_m[:, 2 * k + j0 + 1][:, :, None]
+        ac = c - a
+        ll = np.sum(ac * ac, axis=0)
+        t = np.clip(np.sum((xq - a) * ac, axis=0) / ll, 0.0, 1.0)
+        dist = np.hypot(*(a + t * ac - xq))
+        s = chain.sigma_m[2 * k + j0][:, None] + t * np.sqrt(ll)
+        better = dist < best
+        sig[better] = s[better]
+        best[better] = dist[better]
+    H = hat_weights(sig.ravel(), chain.sigma_m)
+    return sp.csr_matrix(L @ H)
+
+
+class CurvedWall:
+    """A linear elastic solid whose wetted boundary faces a rigid curved wall.
+
+    Parameters
+    ----------
+    solid : LinearElasticSolid
+        Assembled and factorised solid (P2 displacement).
+    boundary : str
+        The wetted boundary (one open curve).
+    opposite_wall_m : (2, m) array
+        The rigid opposite wall, an open polyline (m).
+    upstream_point_m : (float, float)
+        The wetted boundary's end nearer to this point is the inlet.
+    width_m : float
+        Span width (m).
+    inlet_height_m : float, optional
+        Upstream channel height H0 (m), ``A0 = w·H0``; default the gap at the first station.
+    reference_pressure_Pa : float
+        ``p_ref`` on ``reference_boundaries`` (Pa).
+    reference_boundaries : sequence of str
+        Faces loaded by ``p_ref``.
+    polygon_m : (2, k) array, optional
+        The solid's contour, for the checks of :func:`curved_channel`.
+    operator : "auto", "compliance" or "direct"
+        As for :class:`~airwayfsi.coupling.wall.FEWall`.
+    """
+
+    def __init__(
+        self,
+        solid: LinearElasticSolid,
+        boundary: str,
+        opposite_wall_m: FloatArray,
+        upstream_point_m: Sequence[float] | FloatArray,
+        width_m: float,
+        inlet_height_m: float | None = None,
+        reference_pressure_Pa: float = 0.0,
+        reference_boundaries: Sequence[str] = (),
+        polygon_m: FloatArray | None = None,
+        operator: Literal["auto", "compliance", "direct"] = "auto",
+    ) -> None:
+        if operator not in ("auto", "compliance", "direct"):
+            raise ValueError(
+                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
+        self.solid = solid
+        self.boundary = boundary
+        self.chain = BoundaryChain(solid, boundary, upstream_point_m)
+        self.opposite_wall_m = np.asarray(opposite_wall_m, dtype=float)
+        self.channel: CurvedChannel = curved_channel(self.chain.points_m, self.opposite_wall_m,
+                                                     polygon_m, source="channel")
+        self.x_m: FloatArray = self.channel.s_m
+        self.h_rest_m: FloatArray = self.channel.gap_m
+        self.width_m = width_m
+        self.inlet_height_m = float(self.h_rest_m[0] if inlet_height_m is None
+                                    else inlet_height_m)
+        n = self.x_m.size
+        e = self.channel.direction
+        rows = np.concatenate([np.arange(n), np.arange(n)])
+        cols = np.concatenate([self.chain.dofs_x, self.chain.dofs_y])
+        self.sampling = sp.csr_matrix((np.concatenate([e[0], e[1]]), (rows, cols)),
+                                      shape=(n, solid.ndofs_u))
+        self.load_operator = chain_pressure_operator(solid, self.chain).tocsc()
+        self.reference_pressure_Pa = float(reference_pressure_Pa)
+        self.reference_load = np.zeros(solid.ndofs)
+        for name in reference_boundaries:
+            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+        self.operator = operator
+        self.solves = 0
+        self._compliance: FloatArray | None = None
+        self._d_ref: FloatArray | None = None
+        if operator == "compliance":
+            self._compliance = self.compliance_matrix()
+
+    def _ref(self) -> FloatArray:
+        return self.reference_pressure_Pa * self.reference_load
+
+    def _offset(self) -> FloatArray:
+        """``d_ref`` (m): the gap change under ``p_ref`` on the reference faces alone."""
+        if self._d_ref is None:
+            if self.reference_pressure_Pa != 0.0 and np.any(self.reference_load):
+                self._d_ref = np.asarray(
+                    self.sampling @ self.solid.solve(self._ref()).displacement)
+                self.solves += 1
+            else:
+                self._d_ref = np.zeros(self.x_m.size)
+        return self._d_ref
+
+    def use_compliance(self, expected_solves: int | None = None) -> bool:
+        """Build the compliance matrix now if allowed and worth it; True if it is in use."""
+        if self._compliance is None and self.operator == "auto" and (
+                expected_solves is None or expected_solves > self.x_m.size):
+            self._compliance = self.compliance_matrix()
+        return self._compliance is not None
+
+    @property
+    def compliance(self) -> FloatArray | None:
+        """The dense compliance matrix ``∂d/∂p`` (m/Pa) if built, else None."""
+        return self._compliance
+
+    def set_compliance(self, matrix: FloatArray) -> None:
+        """Use a precomputed compliance matrix (e.g. from the on-disk cache)."""
+        n = self.x_m.size
+        if matrix.shape != (n, n):
+            raise ValueError(f"compliance matrix must have shape {(n, n)}, got {matrix.shape}")
+        self._compliance = np.array(matrix, dtype=float)
+
+    def operator_key(self) -> str:
+        """SHA-256 of what ``C`` depends on: stiffness, constraints, load operator, sampling."""
+        h = hashlib.sha256(b"airwayfsi-curved-compliance-v1")
+        k = self.solid.stiffness.tocsr()
+        arrays = [k.data, k.indices, k.indptr, self.solid.dirichlet_dofs]
+        for m in (self.load_operator.tocsr(), self.sampling.tocsr()):
+            arrays += [m.data, m.indices, m.indptr, np.asarray(m.shape)]
+        for arr in arrays:
+            h.update(np.ascontiguousarray(arr).tobytes())
+            h.update(str(np.asarray(arr).dtype).encode())
+        return h.hexdigest()
+
+    def compliance_matrix(self) -> FloatArray:
+        """Dense ``C`` (m/Pa), shape (n, n): ``d = C p + d_ref``."""
+        u = self.solid.solve_many(self.load_operator.toarray())
+        self.solves += self.x_m.size
+        return np.asarray(self.sampling @ u)
+
+    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
+        """Gap reduction ``d`` (m) for the wall pressure (Pa) on the grid."""
+        if self._compliance is not None:
+            return np.asarray(self._compliance @ pressure_Pa + self._offset())
+        return np.asarray(self.sampling @ self.state(pressure_Pa).displacement)
+
+    def state(self, pressure_Pa: FloatArray) -> SolidState:
+        """The full solid state for a wall pressure on the grid (and ``p_ref`` elsewhere)."""
+        self.solves += 1
+        return self.solid.solve(self.load_operator @ pressure_Pa + self._ref())
+
+    def gap_change(self, displacement: FloatArray) -> FloatArray:
+        """``d = S u`` (m) for a displacement-dof vector."""
+        return np.asarray(self.sampling @ displacement)

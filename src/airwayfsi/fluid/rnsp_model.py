@@ -1,0 +1,548 @@
+r"""RNS/P as a fluid model of the coupling: a Bernoulli inlet region, an RNS/P march, a jet.
+
+:func:`~airwayfsi.fluid.rnsp.solve_rnsp` marches the Reduced Navier–Stokes / Prandtl equations
+through a slender channel at a given flow rate. A real channel is not slender everywhere: the
+in-vitro channel converges from H0 = 26.1 mm to hc = 1.1 mm over the blunt front face of the
+cylinder, and diverges again behind it into a region of massive separation. :class:`RNSP`
+splits a :class:`~airwayfsi.fluid.base.Channel` into three regions and imposes
+``Δp = p0 − ps``:
+
+1. **Inlet region** (inviscid). Upstream of the *RNS/P domain start* ``x_start``, the first point
+   upstream of the throat where the gap is ``h = k·h_c`` (``k = start_ratio``, ``h_c`` the
+   smallest gap of the channel), the pressure is Bernoulli's from the reservoir,
+   ``p(x) = p0 + ½ρ(Q/w)²(1/H0² − 1/h(x)²)`` with ``H0`` the channel's inlet height. If the gap
+   never reaches ``k·h_c`` upstream of the throat, the domain starts at the first station.
+2. **RNS/P domain** (viscous). From ``x_start`` the RNS/P equations are marched with the
+   pressure continuous at ``x_start``; the inlet profile is uniform by default (``inlet="flat"``:
+   the flow accelerated by the converging front has an inviscid core and thin fresh boundary
+   layers; a Poiseuille profile at ``x_start`` carries 1.54× the kinetic-energy flux of the bulk
+   velocity and makes the result depend on ``k`` by a few percent). Only the gap matters
+   (Prandtl transposition), so the march runs on ``h(x)`` alone.
+3. **Downstream of separation** (``downstream``):
+
+   * ``"jet"`` (default, as the paper's Bernoulli model): the flow separates where the RNS/P
+     wall shear first vanishes, ``x_s``; a free jet leaves there and the pressure is
+     ``p = ps`` from ``x_s`` on, so ``Δp = p0 − p(x_s)``. The march is stopped shortly after
+     ``x_s`` (the march is parabolic: what lies downstream cannot change anything upstream);
+     the dead-water region carries no shear. If the flow does not separate inside the channel,
+     the jet leaves at the last station, ``Δp = p0 − p(x_end)``.
+   * ``"recovery"``: the RNS/P march (with FLARE in reversed flow) continues to the last
+     station and ``Δp = p0 − p(x_end)``: the pressure recovers behind the throat as RNS/P
+     predicts. This needs the march to get through the separated region, which a single FLARE
+     march cannot do in large bubbles with strong backflow (it fails in the in-vitro channel,
+     about 4 mm behind the throat); a failure raises
+     :class:`~airwayfsi.fluid.rnsp.RNSPConvergenceError`.
+
+Grids
+-----
+The channel's stations (for the in-vitro case the wetted P2 nodes, non-uniform and dense near
+the throat) are not used for the march. The gap is interpolated by a monotone cubic
+(:class:`scipy.interpolate.PchipInterpolator`, which keeps ``h > 0`` and adds no extrema) onto
+``n_x + 1`` marching stations from ``x_start`` to the last channel station, spaced in
+proportion to the local gap (``Δx ∝ h(x)``: ≈ h_c/40 at the throat of the in-vitro case with the
+defaults). The number of stations is fixed and the stations move continuously with the gap, so
+the computed pressure is a continuous function of the wall shape — which the coupling's
+fixed-point iteration needs (a station count that jumps would make it stall). Pressure, wall
+shear and the FLARE flag are interpolated linearly back onto the channel stations.
+
+Pressure drop
+-------------
+The flow rate is found by a safeguarded secant iteration on ``ln Δp(Q)`` against ``ln Q``
+(started from the Bernoulli-plus-Poiseuille estimate, with bisection once a bracket is known)
+until ``|Δp(Q) − Δp| ≤ pressure_drop_rtol·Δp``; every evaluation is one march.
+
+Outputs
+-------
+``FluidSolution.pressure_Pa`` is the gauge pressure at every channel station;
+``wall_shear_lower_Pa`` / ``wall_shear_upper_Pa`` the RNS/P wall shear inside the RNS/P domain
+(up to ``x_s`` in jet mode) and 0 elsewhere (inviscid inlet region, dead water); with the
+default uniform inlet profile the shear is singular at ``x_start`` (fresh boundary layers), so
+``extras["wall_shear_max_Pa"]`` is the peak over the constriction, where ``h ≤ 2·h_c``.
+``separation_x_m`` is ``x_s``; ``reattachment_x_m`` is reported in recovery mode only.
+``extras``: ``reynolds_number`` (``Q/(wν)``), ``rnsp_start_x_m``, ``rnsp_start_height_m``,
+``wall_shear_max_Pa``, ``separation_height_m`` (when it separates), ``march_stations`` (of the
+last march), ``root_evaluations``, ``marches`` and ``pressure_drop_error_Pa``.
+
+Round-off near separation
+-------------------------
+With a symmetric inlet profile the RNS/P solution on a gap is symmetric across the channel and
+both walls carry the same shear. At the station where the shear vanishes, the Newton matrix of
+the march is nearly singular for the antisymmetric mode; round-off then shows up in
+``τ_lower − τ_upper`` (≈ 1e-10 relative) and can stall Newton's update at ≈ 1e-9. The model
+therefore uses the mean of the two walls' shear (smooth to ≈ 1e-13; the separation point and
+hence ``Δp(Q)`` would otherwise be noisy at 2e-11, above the coupling's 1e-12 on the flow rate),
+reports it for both walls, and repeats a march that fails with a 100× looser Newton tolerance
+(the symmetric part converges quadratically, so the result moves by ≈ 1e-13).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from .base import Channel, FloatArray, FluidSolution
+from .rnsp import (
+    Backend,
+    InletKind,
+    RNSPBracketError,
+    RNSPConvergenceError,
+    RNSPResult,
+    solve_rnsp,
+)
+
+Downstream = Literal["jet", "recovery"]
+
+__all__ = ["RNSP", "Downstream", "MarchGrid", "separation_points", "wall_shear"]
+
+#: Oversampling of the gap when the marching stations are placed (per marching interval).
+_OVERSAMPLE = 8
+#: Gap ratio h/h_c bounding the constriction over which the peak wall shear is reported.
+_PEAK_REGION_RATIO = 2.0
+
+
+@dataclass(frozen=True)
+class MarchGrid:
+    """Where and on what the RNS/P march runs for one channel.
+
+    Attributes
+    ----------
+    x_m, h_m : (n_x + 1,) arrays
+        Marching stations (m), from ``x_start`` to the channel's last station, and the
+        interpolated gap there (m); ``h_m[0] = k·h_c`` unless the domain starts at the inlet.
+    start_x_m : float
+        RNS/P domain start ``x_start`` (m).
+    start_height_m : float
+        Gap at ``x_start`` (m), the RNS/P reference gap.
+    throat_index : int
+        Channel station of the smallest gap.
+    """
+
+    x_m: FloatArray
+    h_m: FloatArray
+    start_x_m: float
+    start_height_m: float
+    throat_index: int
+
+
+@dataclass(frozen=True)
+class RNSP:
+    """RNS/P flow with a Bernoulli inlet region and jet separation; see the module docstring.
+
+    Attributes
+    ----------
+    density_kg_m3, viscosity_Pa_s : float
+        Air density ρ (kg/m³) and dynamic viscosity μ (Pa·s), > 0.
+    n_eta : int
+        Cross-channel intervals of the RNS/P grid, in [4, 20000].
+    eta_clustering : float
+        tanh clustering of the cross-channel grid towards the walls, ≥ 0 (0: uniform).
+    inlet : {"flat", "poiseuille"}
+        Velocity profile at the RNS/P domain start.
+    start_ratio : float
+        ``k > 1``: the RNS/P domain starts where ``h = k·h_c`` upstream of the throat.
+    downstream : {"jet", "recovery"}
+        What happens downstream of separation (free jet at ``ps``, or the RNS/P march to the
+        outlet).
+    n_x : int
+        Marching intervals from ``x_start`` to the last channel station, in [20, 100000].
+    backend : {"numba", "numpy"}
+        Kernel of the march.
+    pressure_drop_rtol : float
+        Relative tolerance on Δp of the flow-rate root find, in [1e-14, 1e-3].
+    newton_tol : float
+        Newton tolerance of each marching station on the scaled update, in (0, 1e-3].
+    max_newton_iter : int
+        Newton iterations per station, ≥ 1.
+    flare_epsilon : float
+        Smoothing of the FLARE switch (scaled velocity), ≥ 0.
+    max_root_iterations : int
+        Evaluations of ``Δp(Q)`` (one march each) allowed in the flow-rate root find, ≥ 4.
+    """
+
+    density_kg_m3: float = 1.2
+    viscosity_Pa_s: float = 1.8e-5
+    n_eta: int = 100
+    eta_clustering: float = 1.5
+    inlet: InletKind = "flat"
+    start_ratio: float = 5.0
+    downstream: Downstream = "jet"
+    n_x: int = 400
+    backend: Backend = "numba"
+    pressure_drop_rtol: float = 1e-12
+    newton_tol: float = 1e-8
+    max_newton_iter: int = 50
+    flare_epsilon: float = 1e-3
+    max_root_iterations: int = 60
+    name: str = "rnsp"
+
+    def __post_init__(self) -> None:
+        for attr in ("density_kg_m3", "viscosity_Pa_s"):
+            v = getattr(self, attr)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{attr} must be a finite number > 0, got {v!r}")
+        _check_int("n_eta", self.n_eta, 4, 20000)
+        _check_int("n_x", self.n_x, 20, 100000)
+        _check_int("max_newton_iter", self.max_newton_iter, 1, 10000)
+        _check_int("max_root_iterations", self.max_root_iterations, 4, 10000)
+        if not (math.isfinite(self.eta_clustering) and 0.0 <= self.eta_clustering <= 10.0):
+            raise ValueError(f"eta_clustering must lie in [0, 10], got {self.eta_clustering!r}")
+        if self.inlet not in ("flat", "poiseuille"):
+            raise ValueError(f"inlet must be 'flat' or 'poiseuille', got {self.inlet!r}")
+        if not (math.isfinite(self.start_ratio) and 1.0 < self.start_ratio <= 1000.0):
+            raise ValueError(f"start_ratio must lie in (1, 1000], got {self.start_ratio!r}")
+        if self.downstream not in ("jet", "recovery"):
+            raise ValueError(f"downstream must be 'jet' or 'recovery', got {self.downstream!r}")
+        if self.backend not in ("numba", "numpy"):
+            raise ValueError(f"backend must be 'numba' or 'numpy', got {self.backend!r}")
+        if not (1e-14 <= self.pressure_drop_rtol <= 1e-3):
+            raise ValueError(
+                f"pressure_drop_rtol must lie in [1e-14, 1e-3], got {self.pressure_drop_rtol!r}")
+        if not (0.0 < self.newton_tol <= 1e-3):
+            raise ValueError(f"newton_tol must lie in (0, 1e-3], got {self.newton_tol!r}")
+        if not (math.isfinite(self.flare_epsilon) and self.flare_epsilon >= 0.0):
+            raise ValueError(f"flare_epsilon must be finite and >= 0, got {self.flare_epsilon!r}")
+
+    # ------------------------------------------------------------------------------------
+    # Grid
+    # ------------------------------------------------------------------------------------
+    def march_grid(self, channel: Channel) -> MarchGrid:
+        """The RNS/P domain start and the marching stations for ``channel``."""
+        x, h = channel.x_m, channel.h_m
+        gap = PchipInterpolator(x, h)
+        i_min = int(np.argmin(h))
+        h_start = self.start_ratio * float(h[i_min])
+        x_start = float(x[0])
+        upstream = np.nonzero(h[: i_min + 1] >= h_start)[0]
+        if upstream.size:
+            j = int(upstream[-1])  # h[j] >= k·hc > h[j+1]: PCHIP is monotone on [x_j, x_j+1]
+            roots = [r for r in np.atleast_1d(gap.solve(h_start, extrapolate=False))
+                     if x[j] <= r <= x[j + 1]]
+            x_start = float(roots[-1]) if roots else float(x[j])
+        else:
+            h_start = float(h[0])
+        x_end = float(x[-1])
+        xx = np.linspace(x_start, x_end, _OVERSAMPLE * self.n_x + 1)
+        density = 1.0 / gap(xx)
+        cum = np.concatenate(([0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(xx))))
+        xm = np.interp(np.linspace(0.0, cum[-1], self.n_x + 1), cum, xx)
+        xm[0], xm[-1] = x_start, x_end
+        hm = gap(xm)
+        if upstream.size:
+            hm[0] = h_start
+        return MarchGrid(xm, hm, x_start, float(hm[0]), i_min)
+
+    # ------------------------------------------------------------------------------------
+    # Public solves
+    # ------------------------------------------------------------------------------------
+    def solve(
+        self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
+    ) -> FluidSolution:
+        """Wall pressure ``p(x)`` (Pa) and flow rate (m³/s) for ``Δp = p0 − ps`` ≥ 0."""
+        return self.solve_detailed(channel, pressure_drop_Pa, outlet_pressure_Pa)[0]
+
+    def solve_detailed(
+        self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
+    ) -> tuple[FluidSolution, RNSPResult | None]:
+        """As :meth:`solve`, also returning the RNS/P march (None when Δp = 0).
+
+        In jet mode the march ends a little downstream of separation.
+        """
+        dp = float(pressure_drop_Pa)
+        if not (math.isfinite(dp) and dp >= 0):
+            raise ValueError(f"pressure_drop_Pa must be >= 0, got {pressure_drop_Pa!r}")
+        grid = self.march_grid(channel)
+        if dp == 0.0:
+            return self._at_rest(channel, grid, outlet_pressure_Pa), None
+        ev = _Evaluator(self, channel, grid)
+        q, march, iterations = self._root(ev, dp)
+        return self._assemble(channel, grid, ev, march, q, dp, outlet_pressure_Pa,
+                              iterations), march
+
+    def solve_flow_rate(
+        self, channel: Channel, flow_rate_m3_s: float, outlet_pressure_Pa: float = 0.0
+    ) -> FluidSolution:
+        """The solution at an imposed flow rate ``Q`` (m³/s); Δp is an output."""
+        return self.solve_flow_rate_detailed(channel, flow_rate_m3_s, outlet_pressure_Pa)[0]
+
+    def solve_flow_rate_detailed(
+        self, channel: Channel, flow_rate_m3_s: float, outlet_pressure_Pa: float = 0.0
+    ) -> tuple[FluidSolution, RNSPResult]:
+        """As :meth:`solve_flow_rate`, also returning the RNS/P march."""
+        q = float(flow_rate_m3_s)
+        if not (math.isfinite(q) and q > 0):
+            raise ValueError(f"flow_rate_m3_s must be a finite number > 0, got {flow_rate_m3_s!r}")
+        grid = self.march_grid(channel)
+        ev = _Evaluator(self, channel, grid)
+        dp, march = ev(q)
+        return self._assemble(channel, grid, ev, march, q, dp, outlet_pressure_Pa, 1), march
+
+    # ------------------------------------------------------------------------------------
+    # Internals
+    # ------------------------------------------------------------------------------------
+    def _root(self, ev: _Evaluator, dp: float) -> tuple[float, RNSPResult, int]:
+        """Flow rate with ``|Δp(Q) − Δp| ≤ rtol·Δp``: secant on ln Δp vs ln Q, bracketed."""
+        ch, grid = ev.channel, ev.grid
+        w, rho, mu = ch.width_m, self.density_kg_m3, self.viscosity_Pa_s
+        h_min = float(np.min(grid.h_m))
+        inv_h3 = grid.h_m**-3.0
+        coef_b = 12.0 * mu * float(np.sum(0.5 * np.diff(grid.x_m) * (inv_h3[1:] + inv_h3[:-1]))) / w
+        coef_a = 0.5 * rho / (w * h_min) ** 2
+        q_est = 2.0 * dp / (coef_b + math.sqrt(coef_b * coef_b + 4.0 * coef_a * dp))
+        tol = self.pressure_drop_rtol
+        log_dp = math.log(dp)
+        cache: dict[float, tuple[float, RNSPResult]] = {}
+
+        def f(lq: float) -> float:
+            if lq not in cache:
+                value, march = ev(math.exp(lq))
+                if not value > 0:
+                    raise RNSPBracketError(
+                        f"RNS/P pressure drop {value!r} Pa is not > 0 at Q = {math.exp(lq)!r} m³/s")
+                cache[lq] = (math.log(value) - log_dp, march)
+            return cache[lq][0]
+
+        lo: tuple[float, float] | None = None  # (ln Q, f) with f < 0
+        hi: tuple[float, float] | None = None  # f > 0
+        x0 = math.log(q_est)
+        f0 = f(x0)
+        x1 = x0 - f0 / 1.8  # Δp ∝ Q^1.8 or so
+        collapsed = False
+        for _ in range(self.max_root_iterations - 1):
+            f1 = f(x1)
+            if abs(f1) <= tol:
+                break
+            for xv, fv in ((x0, f0), (x1, f1)):
+                if fv < 0 and (lo is None or xv > lo[0]):
+                    lo = (xv, fv)
+                if fv > 0 and (hi is None or xv < hi[0]):
+                    hi = (xv, fv)
+            slope = (f1 - f0) / (x1 - x0) if x1 != x0 else 0.0
+            if not (math.isfinite(slope) and slope > 0.2):
+                slope = 1.8
+            step = max(-1.0, min(1.0, -f1 / slope))  # at most a factor e per step
+            x2 = x1 + step
+            if lo is not None and hi is not None:
+                if not lo[0] < x2 < hi[0]:
+                    x2 = 0.5 * (lo[0] + hi[0])
+                if hi[0] - lo[0] <= 8.0 * np.finfo(float).eps * max(1.0, abs(x1)):
+                    collapsed = True
+                    break
+            x0, f0, x1 = x1, f1, x2
+        best = min(cache, key=lambda k: abs(cache[k][0]))
+        err = abs(cache[best][0])
+        if err > tol and collapsed:
+            raise RNSPBracketError(
+                f"Δp(Q) jumps across the imposed Δp = {dp!r} Pa at Q = {math.exp(best)!r} m³/s "
+                f"(|Δp(Q)/Δp − 1| = {err:.3g} on either side; the separation point appears or "
+                "disappears there): no steady state of the model matches this Δp")
+        if err > tol:
+            raise RNSPBracketError(
+                f"RNS/P flow-rate root find did not reach |Δp(Q)/Δp − 1| <= {tol:.3g} in "
+                f"{self.max_root_iterations} marches (best {err:.3g} at Q = "
+                f"{math.exp(best)!r} m³/s)")
+        return math.exp(best), cache[best][1], len(cache)
+
+    def _at_rest(self, channel: Channel, grid: MarchGrid, ps: float) -> FluidSolution:
+        n = channel.x_m.size
+        i = grid.throat_index
+        return FluidSolution(
+            x_m=channel.x_m, pressure_Pa=np.full(n, float(ps)), flow_rate_m3_s=0.0,
+            constriction_x_m=float(channel.x_m[i]), constriction_height_m=float(channel.h_m[i]),
+            separation_x_m=None, pressure_drop_Pa=0.0, model=self.name,
+            extras={"reynolds_number": 0.0, "rnsp_start_x_m": grid.start_x_m,
+                    "rnsp_start_height_m": grid.start_height_m, "wall_shear_max_Pa": 0.0},
+            wall_shear_lower_Pa=np.zeros(n), wall_shear_upper_Pa=np.zeros(n),
+            reattachment_x_m=None, flare_active=np.zeros(n, dtype=bool))
+
+    def _assemble(self, channel: Channel, grid: MarchGrid, ev: _Evaluator, march: RNSPResult,
+                  q: float, dp: float, ps: float, iterations: int) -> FluidSolution:
+        x, h = channel.x_m, channel.h_m
+        w, rho = channel.width_m, self.density_kg_m3
+        p0 = ps + dp
+        a0 = channel.inlet_height_m
+        bern = p0 + 0.5 * rho * (q / w) ** 2 * (1.0 / a0**2 - 1.0 / h**2)
+        p_start = p0 + ev.inlet_drop(q)
+        sep, reattachment = separation_points(march)
+        x_cut = ev.cut(march)
+        inside = (x >= grid.start_x_m) & (x <= x_cut)
+        p = bern.copy()
+        p[inside] = p_start + np.interp(x[inside], march.x_m, march.pressure_Pa)
+        tau_march = wall_shear(march)
+        tau = np.zeros_like(x)
+        tau[inside] = np.interp(x[inside], march.x_m, tau_march)
+        flare = np.zeros(x.size, dtype=bool)
+        flare[inside] = np.interp(x[inside], march.x_m, march.flare_active.astype(float)) > 0
+        if self.downstream == "jet":
+            p[x > x_cut] = ps
+            reattachment = None
+        # peak wall shear over the constriction (h <= 2 hc), from the marching stations
+        i_stop = int(np.searchsorted(march.x_m, x_cut, side="right"))
+        gap = march.y_upper_m[:i_stop] - march.y_lower_m[:i_stop]
+        region = gap <= _PEAK_REGION_RATIO * float(h[grid.throat_index])
+        tau_used = tau_march[:i_stop]
+        tau_max = float(np.max(tau_used[region])) if np.any(region) else float(np.max(tau_used))
+        i = grid.throat_index
+        extras: dict[str, float] = {
+            "reynolds_number": march.reynolds_number,
+            "rnsp_start_x_m": grid.start_x_m,
+            "rnsp_start_height_m": grid.start_height_m,
+            "wall_shear_max_Pa": tau_max,
+            "march_stations": float(march.x_m.size),
+            "root_evaluations": float(iterations),
+            "marches": float(ev.marches),
+            "pressure_drop_error_Pa": float(ev.pressure_drop(march) - dp),
+        }
+        if sep is not None:
+            extras["separation_height_m"] = float(np.interp(sep, grid.x_m, grid.h_m))
+        return FluidSolution(
+            x_m=x, pressure_Pa=p, flow_rate_m3_s=float(q), constriction_x_m=float(x[i]),
+            constriction_height_m=float(h[i]), separation_x_m=sep,
+            pressure_drop_Pa=float(dp), model=self.name, extras=extras,
+            wall_shear_lower_Pa=tau, wall_shear_upper_Pa=tau.copy(),
+            reattachment_x_m=reattachment, flare_active=flare)
+
+
+def wall_shear(march: RNSPResult) -> FloatArray:
+    """Wall shear (Pa) of a march on a gap: the mean of the two walls' values.
+
+    With a symmetric inlet profile the RNS/P solution on a gap is symmetric across the channel
+    and both walls carry the same shear. Near separation the march's Newton matrix is nearly
+    singular for the antisymmetric mode, which amplifies round-off into ``τ_lower − τ_upper``
+    (≈ 1e-10 relative, against ≈ 1e-13 for the mean); the mean removes it.
+    """
+    return 0.5 * (march.tau_lower_Pa + march.tau_upper_Pa)
+
+
+def separation_points(march: RNSPResult) -> tuple[float | None, float | None]:
+    """First downward zero crossing of the (mean) wall shear, and the next upward one (m).
+
+    Interpolated linearly between marching stations; None where there is no crossing.
+    """
+    x, s = march.x_m, wall_shear(march)
+    neg = s <= 0.0
+    down = np.flatnonzero(~neg[:-1] & neg[1:])
+    if down.size == 0:
+        return None, None
+    i = int(down[0])
+    x_sep = float(x[i] + (x[i + 1] - x[i]) * s[i] / (s[i] - s[i + 1]))
+    up = np.flatnonzero(neg[i + 1 : -1] & ~neg[i + 2 :])
+    if up.size == 0:
+        return x_sep, None
+    k = int(up[0]) + i + 1
+    return x_sep, float(x[k] + (x[k + 1] - x[k]) * s[k] / (s[k] - s[k + 1]))
+
+
+class _Evaluator:
+    """``Q ↦ Δp(Q)`` on one channel, with the jet-mode truncation of the march (private).
+
+    In jet mode only the march up to the separation point matters. A march that fails
+    downstream of separation is repeated on the stations before the failing one (the march is
+    parabolic, so those are unchanged); after a march that separates, the next ones stop a
+    margin past the separation station.
+    """
+
+    def __init__(self, model: RNSP, channel: Channel, grid: MarchGrid) -> None:
+        self.model = model
+        self.channel = channel
+        self.grid = grid
+        self.n_full = grid.x_m.size
+        self.n_stop = self.n_full
+        if model.downstream == "jet":
+            # first guess of where to stop: where the gap is back to 1.5 h_c behind the throat
+            # (RNS/P separates at h ≈ 1.2 h_c in the in-vitro case); marched further if needed
+            i_min = int(np.argmin(grid.h_m))
+            wide = np.nonzero(grid.h_m[i_min:] >= 1.5 * grid.h_m[i_min])[0]
+            if wide.size:
+                self.n_stop = min(self.n_full, i_min + int(wide[0]) + 1)
+        self.marches = 0
+
+    def inlet_drop(self, q: float) -> float:
+        """``p(x_start) − p0`` (Pa): Bernoulli from the inlet area to the domain start."""
+        w = self.channel.width_m
+        return 0.5 * self.model.density_kg_m3 * (q / w) ** 2 * (
+            1.0 / self.channel.inlet_height_m**2 - 1.0 / self.grid.start_height_m**2)
+
+    def cut(self, march: RNSPResult) -> float:
+        """Last position (m) whose RNS/P pressure is used: ``x_s`` in jet mode, else the end."""
+        if self.model.downstream == "jet":
+            sep, _ = separation_points(march)
+            if sep is not None:
+                return sep
+        return float(march.x_m[-1])
+
+    def pressure_drop(self, march: RNSPResult) -> float:
+        """``p0 − p(x_cut)`` (Pa) of a march."""
+        p_cut = float(np.interp(self.cut(march), march.x_m, march.pressure_Pa))
+        return -(self.inlet_drop(march.flow_rate_m3_s) + p_cut)
+
+    def _march(self, q: float, n: int, tol_factor: float = 1.0) -> RNSPResult:
+        m = self.model
+        self.marches += 1
+        return solve_rnsp(
+            self.grid.x_m[:n], 0.0, self.grid.h_m[:n], q, width_m=self.channel.width_m,
+            density_kg_m3=m.density_kg_m3, viscosity_Pa_s=m.viscosity_Pa_s, inlet=m.inlet,
+            n_eta=m.n_eta, eta_clustering=m.eta_clustering, flare=True,
+            flare_epsilon=m.flare_epsilon, newton_tol=min(1e-3, m.newton_tol * tol_factor),
+            max_newton_iter=m.max_newton_iter, backend=m.backend)
+
+    def _march_retry(self, q: float, n: int) -> RNSPResult:
+        """A march; one that fails is repeated with a 100× looser Newton tolerance.
+
+        At the station where the wall shear vanishes, the Newton matrix is nearly singular for
+        the antisymmetric mode (the flow could break the symmetry there), so round-off can
+        stall the update at ~1e-9 (seen in the coupled in-vitro case at Δp ≈ 300 Pa). The
+        symmetric part, which carries the pressure and the mean shear, still converges
+        quadratically: loosening the tolerance changes the result by ≈ 1e-13 (measured).
+        """
+        try:
+            return self._march(q, n)
+        except RNSPConvergenceError:
+            return self._march(q, n, tol_factor=100.0)
+
+    def __call__(self, q: float) -> tuple[float, RNSPResult]:
+        """``(Δp(Q), march)``."""
+        if self.model.downstream == "recovery":
+            march = self._march_retry(q, self.n_full)
+            return self.pressure_drop(march), march
+        n = self.n_stop
+        while True:
+            try:
+                march = self._march(q, n)
+            except RNSPConvergenceError as err:
+                if err.station < 3:
+                    raise
+                probe = self._march(q, err.station)
+                if separation_points(probe)[0] is None:  # not a failure inside the bubble
+                    try:
+                        march = self._march(q, n, tol_factor=100.0)
+                    except RNSPConvergenceError as err2:
+                        probe = self._march(q, err2.station, tol_factor=100.0)
+                        if separation_points(probe)[0] is None:
+                            raise RNSPConvergenceError(
+                                err2.x_m, err2.station, err2.residual, err2.last_update,
+                                err2.iterations, "the march failed upstream of separation"
+                            ) from err2
+                        march = probe
+                else:
+                    march = probe
+            sep, _ = separation_points(march)
+            if sep is None and march.x_m.size < self.n_full:
+                n = self.n_full  # separation moved past the shortened march: march it all
+                continue
+            break
+        if sep is not None:
+            i_sep = int(np.searchsorted(march.x_m, sep))
+            margin = max(8, self.n_full // 20)
+            self.n_stop = min(self.n_full, max(i_sep + margin, 3))
+        return self.pressure_drop(march), march
+
+
+def _check_int(name: str, value: object, lo: int, hi: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not (
+            lo <= int(value) <= hi):
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+

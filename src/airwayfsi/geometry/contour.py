@@ -1,0 +1,805 @@
+r"""Labelled closed contours: reading, validating, smoothing and resampling, and masks.
+
+A 2D solid (e.g. the velum) is described by its boundary, a closed polygon whose edges carry
+one of three boundary labels:
+
+``"attached"``
+    Clamped (e.g. the root of the velum, fixed to the hard palate).
+``"airway"``
+    The surface facing the airway channel (loaded by the fluid pressure).
+``"other"``
+    Every other face (loaded by a reference pressure).
+
+Edge ``i`` joins vertex ``i`` to vertex ``i + 1`` (cyclically). ``attached`` and ``airway`` must
+each be one contiguous run of edges.
+
+Input files are in millimetres (the size check rejects contours smaller than
+:data:`MIN_EXTENT_MM` or larger than :data:`MAX_EXTENT_MM`, i.e. files written in metres or
+microns); everything returned is in metres.
+
+* Polylines: CSV with header ``x_mm,y_mm[,boundary]`` (``boundary`` names the edge that starts at
+  the row), or JSON ``{"x_mm": [...], "y_mm": [...], "boundary": [...]}`` or with index ranges
+  ``{"x_mm", "y_mm", "attached": [first, last], "airway": [first, last]}`` (cyclic vertex ranges;
+  the run covers the edges from vertex ``first`` to vertex ``last``). A contour is *closed* when its
+  last vertex repeats the first; that duplicate is dropped (its label is ignored).
+* Masks: :func:`contour_from_mask` extracts the boundary of a binary image with marching squares
+  (level 0.5 on the pixel centres, saddles resolved so that diagonal pixels are not connected,
+  consistent with the 4-connected component count).
+
+:func:`smooth_and_resample` turns a raw contour into the one meshed: corners (the ends of the
+attached run, and, for polylines, vertices turning by more than ``corner_angle_deg``) are kept;
+between corners the contour is smoothed by a Gaussian of width ``smoothing_m`` along its
+arclength (endpoints fixed), interpolated by a cubic spline in chord length and resampled at a
+uniform spacing per labelled run, the label changes being kept as vertices.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..config import ConfigError
+from ..fluid.base import FloatArray
+
+LABELS = ("attached", "airway", "other")
+MIN_EXTENT_MM = 1.0
+MAX_EXTENT_MM = 1000.0
+MIN_VERTICES = 4
+
+
+_MEANING = {"attached": "the root, fixed to the hard palate",
+            "airway": "the surface facing the airway", "other": "the remaining faces"}
+
+
+class GeometryError(ConfigError):
+    """A contour, polyline or mask that cannot be used (the message says why and where)."""
+
+
+# --------------------------------------------------------------------------- polygons
+
+
+def signed_area(points: FloatArray) -> float:
+    """Signed area of the closed polygon ``points`` (2, n): > 0 if counter-clockwise."""
+    x, y = points
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def perimeter(points: FloatArray) -> float:
+    """Length of the closed polygon ``points`` (2, n)."""
+    return float(np.sum(np.hypot(*(np.roll(points, -1, axis=1) - points))))
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    return np.asarray(a[0] * b[1] - a[1] * b[0])
+
+
+def segment_intersections(p0: FloatArray, p1: FloatArray, q0: FloatArray, q1: FloatArray,
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(i, j)`` of segments ``p0[:, i]–p1[:, i]`` and ``q0[:, j]–q1[:, j]`` that
+    intersect or touch (closed segments; collinear overlaps count)."""
+    ii: list[np.ndarray] = []
+    jj: list[np.ndarray] = []
+    chunk = max(1, 2_000_000 // max(q0.shape[1], 1))
+    for start in range(0, p0.shape[1], chunk):
+        a = p0[:, start:start + chunk, None]
+        b = p1[:, start:start + chunk, None]
+        c = q0[:, None, :]
+        d = q1[:, None, :]
+        r, s = b - a, d - c
+        d1 = _cross(r, c - a)
+        d2 = _cross(r, d - a)
+        d3 = _cross(s, a - c)
+        d4 = _cross(s, b - c)
+        scale = np.maximum(np.hypot(*r) * np.hypot(*s), 1e-300)
+        eps = 1e-12 * scale
+        proper = (((d1 > eps) & (d2 < -eps)) | ((d1 < -eps) & (d2 > eps))) & (
+            ((d3 > eps) & (d4 < -eps)) | ((d3 < -eps) & (d4 > eps)))
+
+        def on(p: Any, q0_: Any, q1_: Any, dist: Any, eps: Any = eps) -> Any:
+            return (np.abs(dist) <= eps) & (np.minimum(q0_[0], q1_[0]) - 1e-12 <= p[0]) & (
+                p[0] <= np.maximum(q0_[0], q1_[0]) + 1e-12) & (
+                np.minimum(q0_[1], q1_[1]) - 1e-12 <= p[1]) & (
+                p[1] <= np.maximum(q0_[1], q1_[1]) + 1e-12)
+
+        touch = on(c, a, b, d1) | on(d, a, b, d2) | on(a, c, d, d3) | on(b, c, d, d4)
+        i, j = np.nonzero(proper | touch)
+        ii.append(i + start)
+        jj.append(j)
+    return np.concatenate(ii), np.concatenate(jj)
+
+
+def self_intersection(points: FloatArray) -> tuple[int, int] | None:
+    """First pair of non-adjacent edges of the closed polygon that intersect, or None."""
+    n = points.shape[1]
+    p1 = np.roll(points, -1, axis=1)
+    i, j = segment_intersections(points, p1, points, p1)
+    gap = (j - i) % n
+    bad = (i < j) & (gap != 1) & (gap != n - 1)
+    if not np.any(bad):
+        return None
+    k = int(np.argmax(bad))
+    return int(i[k]), int(j[k])
+
+
+def points_in_polygon(x: FloatArray, polygon: FloatArray) -> np.ndarray:
+    """Even-odd test: which points ``x`` (2, k) lie inside the closed polygon (2, n)."""
+    px, py = polygon
+    qx, qy = np.roll(px, -1), np.roll(py, -1)
+    X, Y = x[0][:, None], x[1][:, None]
+    crosses = (py[None, :] > Y) != (qy[None, :] > Y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xi = px[None, :] + (Y - py[None, :]) * (qx - px)[None, :] / (qy - py)[None, :]
+    return np.asarray(np.sum(crosses & (xi > X), axis=1) % 2 == 1)
+
+
+# --------------------------------------------------------------------------- contours
+
+
+@dataclass(frozen=True)
+class LabelledContour:
+    """A closed polygon with a boundary label per edge.
+
+    Attributes
+    ----------
+    points_m : (2, n) array
+        Vertices (m), counter-clockwise, the closing vertex not repeated.
+    labels : tuple of str, length n
+        ``labels[i]`` names edge ``i`` (vertex ``i`` → ``i + 1``); see :data:`LABELS`.
+    corners : tuple of int
+        Vertices where the boundary is not smooth (kept by smoothing; gmsh curves break there).
+    notes : list of str
+        What validation fixed (e.g. the orientation), for the case summary.
+    """
+
+    points_m: FloatArray
+    labels: tuple[str, ...]
+    corners: tuple[int, ...] = ()
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        """Number of vertices (= edges)."""
+        return int(self.points_m.shape[1])
+
+    def runs(self) -> list[tuple[str, int, int]]:
+        """Maximal runs of equally labelled edges ``(label, first_edge, n_edges)``, cyclic."""
+        lab = self.labels
+        n = len(lab)
+        if all(v == lab[0] for v in lab):
+            return [(lab[0], 0, n)]
+        start = next(i for i in range(n) if lab[i] != lab[i - 1])
+        out: list[tuple[str, int, int]] = []
+        i = start
+        while True:
+            j = i
+            while lab[(j + 1) % n] == lab[i] and (j + 1) % n != start:
+                j += 1
+            out.append((lab[i], i % n, j - i + 1))
+            i = (j + 1) % n
+            if i == start:
+                return out
+
+    def label_changes(self) -> list[int]:
+        """Vertices where the label of the edge before differs from the edge after."""
+        lab = self.labels
+        return [i for i in range(len(lab)) if lab[i] != lab[i - 1]]
+
+    def run_points(self, label: str) -> FloatArray:
+        """Vertices (2, k + 1) of the (single) run of ``label``, in contour order."""
+        for lab, first, count in self.runs():
+            if lab == label:
+                idx = (first + np.arange(count + 1)) % self.n
+                return self.points_m[:, idx]
+        raise GeometryError(f"the contour has no {label!r} boundary")
+
+    def edge_lengths(self) -> FloatArray:
+        """Length (m) of each edge."""
+        return np.hypot(*(np.roll(self.points_m, -1, axis=1) - self.points_m))
+
+
+def validate_contour(points_m: FloatArray, labels: list[str] | tuple[str, ...], source: str,
+                     required: tuple[str, ...] = ("attached", "airway"),
+                     corners: tuple[int, ...] = ()) -> LabelledContour:
+    """Check a closed, implicitly closed contour and orient it counter-clockwise.
+
+    Checks: finite, at least :data:`MIN_VERTICES` distinct vertices, no zero-length edge, known
+    labels, each required label one contiguous run, sane size (mm input), no self-intersection.
+    Raises :class:`GeometryError` naming the problem and where.
+    """
+    pts = np.asarray(points_m, dtype=float)
+    labs = tuple(labels)
+    if pts.ndim != 2 or pts.shape[0] != 2 or pts.shape[1] != len(labs):
+        raise GeometryError(f"{source}: {pts.shape[-1]} vertices but {len(labs)} edge labels")
+    if not np.all(np.isfinite(pts)):
+        raise GeometryError(f"{source}: coordinates must be finite")
+    n = pts.shape[1]
+    if n < MIN_VERTICES:
+        raise GeometryError(f"{source}: a contour needs at least {MIN_VERTICES} distinct vertices, "
+                            f"got {n}")
+    for i, lab in enumerate(labs):
+        if lab not in LABELS:
+            raise GeometryError(f"{source}: edge {i}: unknown boundary label {lab!r}; use one of "
+                                f"{', '.join(LABELS)}")
+    extent_mm = float(np.max(np.ptp(pts, axis=1))) * 1e3
+    if not MIN_EXTENT_MM <= extent_mm <= MAX_EXTENT_MM:
+        raise GeometryError(
+            f"{source}: the contour spans {extent_mm:.3g} mm; expected {MIN_EXTENT_MM:g} to "
+            f"{MAX_EXTENT_MM:g} mm (coordinates are read in millimetres: is the file in metres "
+            "or pixels?)")
+    lengths = np.hypot(*(np.roll(pts, -1, axis=1) - pts))
+    if np.any(lengths <= 1e-9 * extent_mm * 1e-3):
+        i = int(np.argmin(lengths))
+        raise GeometryError(f"{source}: vertices {i} and {(i + 1) % n} coincide (zero-length edge)")
+    contour = LabelledContour(pts, labs, corners)
+    runs = contour.runs()
+    for lab in required:
+        count = sum(r[0] == lab for r in runs)
+        if count == 0:
+            raise GeometryError(f"{source}: no edge is labelled {lab!r}; the contour needs its "
+                                f"{lab} boundary ({_MEANING[lab]})")
+        if count > 1:
+            raise GeometryError(f"{source}: the {lab!r} edges form {count} separate runs; they "
+                                "must be one contiguous part of the contour")
+    hit = self_intersection(pts)
+    if hit is not None:
+        i, j = hit
+        raise GeometryError(
+            f"{source}: the contour intersects itself: edge {i} ({pts[0, i] * 1e3:.4g}, "
+            f"{pts[1, i] * 1e3:.4g}) mm crosses edge {j} ({pts[0, j] * 1e3:.4g}, "
+            f"{pts[1, j] * 1e3:.4g}) mm")
+    notes: list[str] = []
+    if signed_area(pts) < 0:
+        contour = reverse(contour)
+        notes.append("contour was clockwise; reversed to counter-clockwise")
+    return LabelledContour(contour.points_m, contour.labels, contour.corners, notes)
+
+
+def reverse(contour: LabelledContour) -> LabelledContour:
+    """The same contour traversed the other way (labels and corners follow their edges)."""
+    n = contour.n
+    pts = contour.points_m[:, ::-1].copy()
+    labels = tuple(contour.labels[(n - 2 - k) % n] for k in range(n))
+    corners = tuple(sorted((n - 1 - c) % n for c in contour.corners))
+    return LabelledContour(pts, labels, corners, list(contour.notes))
+
+
+# --------------------------------------------------------------------------- readers
+
+
+def _expand_ranges(n: int, ranges: dict[str, Any], source: str) -> list[str]:
+    labels = ["other"] * n
+    for lab in ("attached", "airway"):
+        if lab not in ranges:
+            continue
+        r = ranges[lab]
+        if not (isinstance(r, list | tuple) and len(r) == 2 and all(isinstance(v, int)
+                                                                     for v in r)):
+            raise GeometryError(f"{source}: {lab!r} must be [first_vertex, last_vertex], got {r!r}")
+        first, last = r
+        if not (0 <= first < n and 0 <= last < n) or first == last:
+            raise GeometryError(f"{source}: {lab!r} = {r!r}: vertex indices must be distinct and "
+                                f"in [0, {n - 1}]")
+        k = first
+        while k != last:
+            if labels[k] != "other":
+                raise GeometryError(f"{source}: the 'attached' and 'airway' ranges overlap at "
+                                    f"edge {k}")
+            labels[k] = lab
+            k = (k + 1) % n
+    return labels
+
+
+def _close(xy: FloatArray, labels: list[str] | None, source: str) -> tuple[FloatArray,
+                                                                           list[str] | None]:
+    if xy.shape[1] < 2:
+        raise GeometryError(f"{source}: too few points ({xy.shape[1]})")
+    extent = float(np.max(np.ptp(xy, axis=1)))
+    gap = float(np.hypot(*(xy[:, -1] - xy[:, 0])))
+    if gap > 1e-6 * max(extent, 1e-300):
+        raise GeometryError(
+            f"{source}: the contour is open: its last point ({xy[0, -1]:.6g}, {xy[1, -1]:.6g}) mm "
+            f"is {gap:.4g} mm from its first ({xy[0, 0]:.6g}, {xy[1, 0]:.6g}) mm; repeat the first "
+            "point at the end to close it")
+    return xy[:, :-1], (labels[:-1] if labels is not None else None)
+
+
+def _read_csv(path: Path, want_labels: bool) -> tuple[FloatArray, list[str] | None]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise GeometryError(f"cannot read {path}: {err.strerror}") from None
+    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))
+            if r and "".join(r).strip() and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise GeometryError(f"{path}: empty file; expected a header 'x_mm,y_mm"
+                            f"{',boundary' if want_labels else ''}'")
+    header = [c.strip() for c in rows[0][1]]
+    ok = header[:2] == ["x_mm", "y_mm"] and (
+        len(header) == 2 or (want_labels and len(header) == 3 and header[2] == "boundary"))
+    if not ok:
+        raise GeometryError(f"{path} line {rows[0][0]}: header must be 'x_mm,y_mm"
+                            f"{'[,boundary]' if want_labels else ''}', got {','.join(header)!r}")
+    has_labels = len(header) == 3
+    xs, ys, labs = [], [], []
+    for lineno, row in rows[1:]:
+        cells = [c.strip() for c in row]
+        if len(cells) != len(header):
+            raise GeometryError(f"{path} line {lineno}: expected {len(header)} columns, "
+                                f"got {len(cells)}")
+        try:
+            x, y = float(cells[0]), float(cells[1])
+        except ValueError:
+            raise GeometryError(f"{path} line {lineno}: x_mm and y_mm must be numbers, got "
+                                f"{','.join(cells)!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise GeometryError(f"{path} line {lineno}: coordinates must be finite")
+        xs.append(x)
+        ys.append(y)
+        if has_labels:
+            labs.append(cells[2])
+    return np.array([xs, ys], dtype=float), (labs if has_labels else None)
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise GeometryError(f"cannot read {path}: {err.strerror}") from None
+    except json.JSONDecodeError as err:
+        raise GeometryError(f"{path}: invalid JSON: {err}") from None
+    if not isinstance(data, dict) or "x_mm" not in data or "y_mm" not in data:
+        raise GeometryError(f"{path}: expected a JSON object with arrays 'x_mm' and 'y_mm'")
+    return data
+
+
+def _json_xy(data: dict[str, Any], path: Path) -> FloatArray:
+    try:
+        xy = np.array([data["x_mm"], data["y_mm"]], dtype=float)
+    except (TypeError, ValueError):
+        raise GeometryError(f"{path}: 'x_mm' and 'y_mm' must be arrays of numbers of one "
+                            "length") from None
+    if xy.ndim != 2 or not np.all(np.isfinite(xy)):
+        raise GeometryError(f"{path}: 'x_mm' and 'y_mm' must be finite arrays of one length")
+    return xy
+
+
+def read_contour(path: str | Path) -> LabelledContour:
+    """Read and validate a labelled closed polyline (CSV or JSON, mm); returns metres.
+
+    See the module docstring for the formats.
+    """
+    p = Path(path)
+    source = str(p)
+    labels: list[str] | None
+    if p.suffix.lower() == ".json":
+        data = _read_json(p)
+        xy = _json_xy(data, p)
+        if "boundary" in data:
+            labels = [str(v) for v in data["boundary"]]
+            if len(labels) != xy.shape[1]:
+                raise GeometryError(f"{p}: 'boundary' has {len(labels)} entries for "
+                                    f"{xy.shape[1]} points")
+            xy, labels = _close(xy, labels, source)
+        else:
+            xy, _ = _close(xy, None, source)
+            labels = _expand_ranges(xy.shape[1], data, source)
+    else:
+        xy, labels = _read_csv(p, want_labels=True)
+        if labels is None:
+            raise GeometryError(f"{p}: a velum contour needs the column 'boundary' (attached, "
+                                "airway or other for the edge starting at each row)")
+        xy, labels = _close(xy, labels, source)
+    assert labels is not None
+    return validate_contour(xy * 1e-3, labels, source)
+
+
+def validate_open_polyline(points_m: FloatArray, source: str) -> FloatArray:
+    """Check an open polyline (2, n): ≥ 2 points, finite, no repeated point, sane size, no
+    self-intersection. Returns it unchanged."""
+    pts = np.asarray(points_m, dtype=float)
+    if pts.ndim != 2 or pts.shape[0] != 2 or pts.shape[1] < 2:
+        raise GeometryError(f"{source}: an open polyline needs at least 2 points")
+    if not np.all(np.isfinite(pts)):
+        raise GeometryError(f"{source}: coordinates must be finite")
+    extent_mm = float(np.max(np.ptp(pts, axis=1))) * 1e3
+    if not MIN_EXTENT_MM <= extent_mm <= MAX_EXTENT_MM:
+        raise GeometryError(f"{source}: the polyline spans {extent_mm:.3g} mm; expected "
+                            f"{MIN_EXTENT_MM:g} to {MAX_EXTENT_MM:g} mm (coordinates are read in "
+                            "millimetres)")
+    seg = np.diff(pts, axis=1)
+    if np.any(np.hypot(*seg) <= 1e-12):
+        k0 = int(np.argmin(np.hypot(*seg)))
+        raise GeometryError(f"{source}: points {k0} and {k0 + 1} coincide")
+    a, b = pts[:, :-1], pts[:, 1:]
+    i, j = segment_intersections(a, b, a, b)
+    bad = j > i + 1
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise GeometryError(f"{source}: the polyline intersects itself (segments {i[k]} and "
+                            f"{j[k]})")
+    return pts
+
+
+def read_polyline(path: str | Path) -> FloatArray:
+    """Read and validate an open polyline (CSV ``x_mm,y_mm`` or JSON ``x_mm``/``y_mm``); m."""
+    p = Path(path)
+    if p.suffix.lower() == ".json":
+        xy = _json_xy(_read_json(p), p)
+    else:
+        xy, _ = _read_csv(p, want_labels=False)
+    return validate_open_polyline(xy * 1e-3, str(p))
+
+
+def write_contour_csv(path: str | Path, contour: LabelledContour, header: str = "") -> None:
+    """Write a contour as CSV ``x_mm,y_mm,boundary`` (closed: the first row repeated)."""
+    pts = contour.points_m * 1e3
+    lines = [f"# {line}" for line in header.splitlines()] + ["x_mm,y_mm,boundary"]
+    for i in range(contour.n + 1):
+        k = i % contour.n
+        lab = contour.labels[k] if i < contour.n else contour.labels[0]
+        lines.append(f"{pts[0, k]:.6f},{pts[1, k]:.6f},{lab}")
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def write_polyline_csv(path: str | Path, points_m: FloatArray, header: str = "") -> None:
+    """Write an open polyline as CSV ``x_mm,y_mm``."""
+    pts = points_m * 1e3
+    lines = [f"# {line}" for line in header.splitlines()] + ["x_mm,y_mm"]
+    lines += [f"{x:.6f},{y:.6f}" for x, y in pts.T]
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+# --------------------------------------------------------------------------- smoothing
+
+
+def _gaussian_smooth(pts: FloatArray, sigma: float, closed: bool) -> FloatArray:
+    """Gaussian smoothing of a polyline along its arclength; open ends fixed (odd reflection)."""
+    n = pts.shape[1]
+    if sigma <= 0 or n < 3:
+        return pts.copy()
+    h = float(np.median(np.hypot(*np.diff(pts, axis=1))))
+    half = int(math.ceil(3.0 * sigma / h))
+    if closed:
+        ext = np.pad(pts, ((0, 0), (half, half)), mode="wrap")
+    else:  # odd reflection about both ends keeps the ends and straight lines fixed
+        half = min(half, n - 1)
+        left = 2 * pts[:, :1] - pts[:, half:0:-1]
+        right = 2 * pts[:, -1:] - pts[:, -2:-half - 2:-1]
+        ext = np.concatenate([left, pts, right], axis=1)
+    w = np.exp(-0.5 * ((np.arange(-half, half + 1) * h) / sigma) ** 2)
+    w /= w.sum()
+    out = np.vstack([np.convolve(ext[c], w, mode="valid") for c in range(2)])
+    if not closed:
+        out[:, 0], out[:, -1] = pts[:, 0], pts[:, -1]
+    return out
+
+
+def turning_angles(points: FloatArray) -> FloatArray:
+    """Absolute turning angle (rad) at each vertex of a closed polygon."""
+    a = points - np.roll(points, 1, axis=1)
+    b = np.roll(points, -1, axis=1) - points
+    return np.abs(np.arctan2(_cross(a, b), np.sum(a * b, axis=0)))
+
+
+def smooth_and_resample(contour: LabelledContour, spacing_m: float, smoothing_m: float = 0.0,
+                        corner_angle_deg: float | None = 35.0) -> LabelledContour:
+    """Smooth and resample a contour at about ``spacing_m``; see the module docstring.
+
+    Parameters
+    ----------
+    contour : LabelledContour
+        Validated, counter-clockwise contour.
+    spacing_m : float
+        Target vertex spacing (m); every labelled run gets at least 2 edges.
+    smoothing_m : float
+        Width σ (m) of the Gaussian smoothing along the arclength (0: none, the spline
+        interpolates the vertices).
+    corner_angle_deg : float or None
+        Vertices turning by more than this are corners (None: only the given corners and the
+        ends of the attached run).
+    """
+    if not spacing_m > 0:
+        raise ValueError(f"spacing_m must be > 0, got {spacing_m!r}")
+    n = contour.n
+    pts = contour.points_m
+    corners = set(contour.corners)
+    for lab, first, count in contour.runs():
+        if lab == "attached":
+            corners |= {first, (first + count) % n}
+    if corner_angle_deg is not None:
+        corners |= set(np.nonzero(turning_angles(pts) > np.radians(corner_angle_deg))[0].tolist())
+    changes = set(contour.label_changes())
+    breaks = sorted(corners)
+    pieces: list[np.ndarray] = []
+    if not breaks:  # one smooth closed loop: start it at a label change
+        start = min(changes) if changes else 0
+        idx = (start + np.arange(n + 1)) % n
+        pieces.append(idx)
+        closed = True
+    else:
+        closed = False
+        for a, b in zip(breaks, breaks[1:] + [breaks[0] + n], strict=True):
+            pieces.append(np.arange(a, b + 1) % n)
+    out_pts: list[np.ndarray] = []
+    out_labels: list[str] = []
+    out_corners: list[int] = []
+    for idx in pieces:
+        raw = pts[:, idx]
+        if closed:
+            sm = _gaussian_smooth(raw[:, :-1], smoothing_m, closed=True)
+            sm = np.concatenate([sm, sm[:, :1]], axis=1)
+        else:
+            sm = _gaussian_smooth(raw, smoothing_m, closed=False)
+        t = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(sm, axis=1)))])
+        if np.any(np.diff(t) <= 0):
+            raise GeometryError("smoothing collapsed two vertices; reduce smoothing_mm")
+        bc = "periodic" if closed else ("not-a-knot" if idx.size > 3 else "natural")
+        spline = CubicSpline(t, sm.T, bc_type=bc)
+        # label runs inside the piece, split at label changes
+        cuts = [0] + [k for k in range(1, idx.size - 1) if int(idx[k]) in changes] + [idx.size - 1]
+        if not closed:
+            out_corners.append(len(out_pts))
+        for c0, c1 in zip(cuts[:-1], cuts[1:], strict=True):
+            lab = contour.labels[int(idx[c0])]
+            length = t[c1] - t[c0]
+            m = max(2, int(math.ceil(length / spacing_m - 1e-9)))
+            # uniform in arclength of the spline, not of the chord parameter
+            fine = np.linspace(t[c0], t[c1], 20 * m + 1)
+            fp = spline(fine).T
+            arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(fp, axis=1)))])
+            tt = np.interp(np.linspace(0.0, arc[-1], m + 1)[:-1], arc, fine)
+            for tv in tt:
+                out_pts.append(spline(tv))
+                out_labels.append(lab)
+    new = np.array(out_pts).T
+    result = LabelledContour(new, tuple(out_labels), tuple(out_corners),
+                             list(contour.notes))
+    hit = self_intersection(new)
+    if hit is not None:
+        raise GeometryError(f"the smoothed contour intersects itself (edges {hit[0]} and "
+                            f"{hit[1]}); reduce smoothing_mm or refine the mesh")
+    if signed_area(new) <= 0:
+        raise GeometryError("the smoothed contour is not counter-clockwise; reduce smoothing_mm")
+    return result
+
+
+# --------------------------------------------------------------------------- masks
+
+# marching-squares segments per case (bits: top-left 8, top-right 4, bottom-right 2,
+# bottom-left 1); edges: 0 top, 1 right, 2 bottom, 3 left. Saddles (5, 10) keep diagonal
+# foreground pixels apart (4-connected foreground).
+_MS_TABLE: dict[int, tuple[tuple[int, int], ...]] = {
+    1: ((3, 2),), 2: ((2, 1),), 3: ((3, 1),), 4: ((0, 1),), 5: ((0, 1), (3, 2)), 6: ((0, 2),),
+    7: ((0, 3),), 8: ((0, 3),), 9: ((0, 2),), 10: ((0, 3), (2, 1)), 11: ((0, 1),), 12: ((3, 1),),
+    13: ((1, 2),), 14: ((3, 2),),
+}
+# edge midpoints in (row, col) offsets from the cell's top-left pixel centre, doubled
+_MS_EDGE = {0: (0, 1), 1: (1, 2), 2: (2, 1), 3: (1, 0)}
+
+
+def marching_squares(mask: np.ndarray) -> list[FloatArray]:
+    """Closed iso-contours (level 0.5) of a boolean image, as arrays (2, k) of (row, col).
+
+    Vertices are the midpoints between a foreground and a background pixel centre. The image
+    is padded with background, so every loop is closed.
+    """
+    b = np.pad(np.asarray(mask, dtype=bool), 1)
+    code = (b[:-1, :-1] * 8 + b[:-1, 1:] * 4 + b[1:, 1:] * 2 + b[1:, :-1] * 1).astype(np.int64)
+    nxt: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    rows, cols = np.nonzero((code > 0) & (code < 15))
+    for r, c in zip(rows.tolist(), cols.tolist(), strict=True):
+        for e0, e1 in _MS_TABLE[int(code[r, c])]:
+            a = (2 * r + _MS_EDGE[e0][0], 2 * c + _MS_EDGE[e0][1])
+            z = (2 * r + _MS_EDGE[e1][0], 2 * c + _MS_EDGE[e1][1])
+            nxt.setdefault(a, []).append(z)
+            nxt.setdefault(z, []).append(a)
+    loops: list[FloatArray] = []
+    seen: set[tuple[int, int]] = set()
+    for start in nxt:
+        if start in seen:
+            continue
+        loop = [start]
+        seen.add(start)
+        prev, cur = None, start
+        while True:
+            cand = [v for v in nxt[cur] if v != prev]
+            v = cand[0] if cand else nxt[cur][0]
+            if v == start:
+                break
+            if v in seen:
+                break
+            loop.append(v)
+            seen.add(v)
+            prev, cur = cur, v
+        arr = np.array(loop, dtype=float).T / 2.0 - 1.0  # undo doubling and padding
+        loops.append(arr)
+    return loops
+
+
+def read_mask(path: str | Path) -> np.ndarray:
+    """A PNG as an integer grey-level image 0–255 (colour images are averaged)."""
+    import matplotlib.image as mpimg
+
+    p = Path(path)
+    try:
+        img = np.asarray(mpimg.imread(p))
+    except (OSError, ValueError, SyntaxError) as err:
+        raise GeometryError(f"cannot read image {p}: {err}") from None
+    if img.ndim == 3:
+        img = img[..., :3].mean(axis=2)
+    if img.dtype.kind == "f":
+        img = img * 255.0
+    return np.rint(img).astype(np.int64)
+
+
+def contour_from_mask(
+    image: np.ndarray | str | Path,
+    pixel_size_mm: float,
+    velum_level: int = 255,
+    attachment_level: int | None = None,
+    attachment_points_mm: list[list[float]] | None = None,
+    airway_points_mm: list[list[float]] | None = None,
+    opposite_wall_m: FloatArray | None = None,
+    source: str = "mask",
+) -> LabelledContour:
+    """Extract the labelled contour of the single object of a segmented image.
+
+    Pixel ``(row, col)`` has its centre at ``x = col·a``, ``y = (nrows − 1 − row)·a`` (mm, ``a``
+    the pixel size): x to the right, y up, origin at the centre of the bottom-left pixel.
+    Velum pixels are those within ±32 grey levels of ``velum_level``; the object must be one
+    4-connected component without holes, of at least 50 pixels.
+
+    Parameters
+    ----------
+    image : array or path
+        Grey levels 0–255 (a PNG path is read with :func:`read_mask`).
+    pixel_size_mm : float
+        Pixel size ``a`` (mm).
+    velum_level : int
+        Grey level of the velum pixels.
+    attachment_level : int, optional
+        Grey level of pixels marking the hard palate next to the root: contour vertices next
+        to (within one pixel of) such a pixel form the attached boundary.
+    attachment_points_mm, airway_points_mm : [[x, y], [x, y]], optional
+        Two points each (mm); the boundary is the shorter contour arc between the contour
+        vertices nearest to them. ``attachment_points_mm`` overrides ``attachment_level``.
+    opposite_wall_m : (2, m) array, optional
+        The pharyngeal wall (m). Without ``airway_points_mm`` the contour outside the
+        attachment is split at the tip (the vertex farthest from the attachment's midpoint)
+        and the half nearer to this wall (mean distance) is the airway surface.
+    """
+    source = str(image) if isinstance(image, str | Path) else source
+    img = read_mask(image) if isinstance(image, str | Path) else np.asarray(image)
+    if not (isinstance(pixel_size_mm, int | float) and pixel_size_mm > 0):
+        raise GeometryError(f"{source}: pixel_size_mm must be > 0, got {pixel_size_mm!r}")
+    if img.ndim != 2:
+        raise GeometryError(f"{source}: expected a 2D image, got shape {img.shape}")
+    img = img.astype(np.int64)
+    fg = np.abs(img - velum_level) <= 32
+    if attachment_level is not None and abs(attachment_level - velum_level) <= 64:
+        raise GeometryError(f"{source}: attachment_level ({attachment_level}) must differ from "
+                            f"velum_level ({velum_level}) by more than 64 grey levels")
+    from scipy import ndimage
+
+    lab, count = ndimage.label(fg)
+    if count == 0:
+        raise GeometryError(f"{source}: the mask holds no velum pixels (grey level "
+                            f"{velum_level} ± 32)")
+    if count > 1:
+        sizes = sorted(np.bincount(lab.ravel())[1:].tolist(), reverse=True)
+        raise GeometryError(f"{source}: the mask holds {count} separate objects (pixel counts "
+                            f"{', '.join(str(v) for v in sizes[:5])}); it must hold one velum")
+    _, bg_count = ndimage.label(np.pad(~fg, 1), structure=np.ones((3, 3)))
+    if bg_count > 1:
+        raise GeometryError(f"{source}: the velum has {bg_count - 1} hole(s); fill them")
+    if int(fg.sum()) < 50:
+        raise GeometryError(f"{source}: the velum covers only {int(fg.sum())} pixels; at least 50 "
+                            "are needed")
+    loop = marching_squares(fg)[0]
+    nrows = img.shape[0]
+    a_m = pixel_size_mm * 1e-3
+    pts = np.vstack([loop[1] * a_m, (nrows - 1 - loop[0]) * a_m])
+    if signed_area(pts) < 0:
+        pts = pts[:, ::-1].copy()
+        loop = loop[:, ::-1].copy()
+    n = pts.shape[1]
+    if attachment_points_mm is not None:
+        attached = _arc_between(pts, attachment_points_mm, "attachment_points_mm", source)
+    elif attachment_level is not None:
+        att = ndimage.binary_dilation(np.abs(img - attachment_level) <= 32,
+                                      structure=np.ones((3, 3))) & ~fg
+        r, c = loop
+        h, w = att.shape
+        attached = np.zeros(n, dtype=bool)
+        for rr, cc in ((np.floor(r), np.floor(c)), (np.ceil(r), np.ceil(c))):
+            ri, ci = rr.astype(int), cc.astype(int)
+            ok = (ri >= 0) & (ri < h) & (ci >= 0) & (ci < w)
+            attached[ok] |= att[ri[ok], ci[ok]]
+        attached = _fill_gaps(attached, 2)
+    else:
+        raise GeometryError(f"{source}: mark the attachment: give attachment_level (grey level of "
+                            "the hard-palate pixels) or attachment_points_mm")
+    edge_att = attached & np.roll(attached, -1)
+    if not np.any(edge_att):
+        raise GeometryError(f"{source}: the attachment does not touch the velum contour")
+    labels = np.array(["other"] * n, dtype=object)
+    labels[edge_att] = "attached"
+    if airway_points_mm is not None:
+        air = _arc_between(pts, airway_points_mm, "airway_points_mm", source)
+        edge_air = air & np.roll(air, -1) & ~edge_att
+    elif opposite_wall_m is not None:
+        edge_air = _automatic_airway(pts, labels == "attached", opposite_wall_m, source)
+    else:
+        raise GeometryError(f"{source}: mark the airway surface: give airway_points_mm or the "
+                            "pharyngeal wall")
+    labels[edge_air] = "airway"
+    contour = validate_contour(pts, [str(v) for v in labels], source)
+    return LabelledContour(contour.points_m, contour.labels, (), contour.notes + [
+        f"contour extracted from a {img.shape[1]}×{img.shape[0]} mask at {pixel_size_mm:g} mm "
+        f"per pixel: {n} vertices"])
+
+
+def _fill_gaps(flags: np.ndarray, gap: int) -> np.ndarray:
+    """Set short cyclic runs of False (≤ gap) between True entries to True."""
+    out = flags.copy()
+    n = flags.size
+    if not flags.any() or flags.all():
+        return out
+    idx = np.nonzero(flags)[0]
+    nxt = np.roll(idx, -1)
+    for a, b in zip(idx, nxt, strict=True):
+        d = (b - a) % n
+        if 1 < d <= gap + 1:
+            out[(a + np.arange(1, d)) % n] = True
+    return out
+
+
+def _arc_between(pts: FloatArray, two: list[list[float]], name: str, source: str) -> np.ndarray:
+    arr = np.asarray(two, dtype=float)
+    if arr.shape != (2, 2):
+        raise GeometryError(f"{source}: {name} must be two points [[x, y], [x, y]] (mm)")
+    n = pts.shape[1]
+    ends = [int(np.argmin(np.hypot(pts[0] - x * 1e-3, pts[1] - y * 1e-3))) for x, y in arr]
+    i, j = ends
+    if i == j:
+        raise GeometryError(f"{source}: the two {name} map to the same contour vertex")
+    forward = (j - i) % n
+    if forward > n - forward:
+        i, j = j, i
+        forward = n - forward
+    flags = np.zeros(n, dtype=bool)
+    flags[(i + np.arange(forward + 1)) % n] = True
+    return flags
+
+
+def _automatic_airway(pts: FloatArray, edge_att: np.ndarray, wall: FloatArray,
+                     source: str) -> np.ndarray:
+    """Edges of the half-contour (attachment to tip) nearer to the opposite wall."""
+    n = pts.shape[1]
+    runs = LabelledContour(pts, tuple("attached" if e else "other" for e in edge_att)).runs()
+    runs_att = [(f, c) for lab, f, c in runs if lab == "attached"]
+    if len(runs_att) != 1:
+        raise GeometryError(f"{source}: the attachment touches the contour in {len(runs_att)} "
+                            "separate places; it must be one contiguous part")
+    first, count = runs_att[0]
+    end = (first + count) % n  # first vertex after the attachment (counter-clockwise)
+    mid = pts[:, (first + np.arange(count + 1)) % n].mean(axis=1)
+    tip = int(np.argmax(np.hypot(pts[0] - mid[0], pts[1] - mid[1])))
+    half1 = (end + np.arange((tip - end) % n)) % n  # edges end → tip
+    half2 = (tip + np.arange((first - tip) % n)) % n  # edges tip → attachment start
+    if half1.size == 0 or half2.size == 0:
+        raise GeometryError(f"{source}: cannot find the tip of the velum")
+    from .channel import closest_points
+
+    d1 = float(np.mean(closest_points(pts[:, half1], wall)[1]))
+    d2 = float(np.mean(closest_points(pts[:, half2], wall)[1]))
+    flags = np.zeros(n, dtype=bool)
+    flags[half1 if d1 <= d2 else half2] = True
+    return flags

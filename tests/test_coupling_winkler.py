@@ -112,3 +112,21 @@ def test_soft_wall_closes_the_channel() -> None:
         solve_coupled(wall, Bernoulli(C), DP, PS)
     assert info.value.outcome == "closure"
     assert abs(info.value.x_m) < 2e-3
+
+
+def test_a_failing_fluid_model_becomes_a_coupling_error() -> None:
+    """A fluid model that raises (e.g. a march that does not converge) is reported as a
+    failed coupled solve with its outcome, never as a traceback or a state."""
+    from airwayfsi.coupling import FluidModelError
+
+    class Failing(Bernoulli):
+        def solve(self, channel, pressure_drop_Pa, outlet_pressure_Pa=0.0):  # type: ignore[no-untyped-def]
+            if float(channel.h_m.min()) < H0 - 1e-9:
+                raise RuntimeError("march did not converge at station 12")
+            return super().solve(channel, pressure_drop_Pa, outlet_pressure_Pa)
+
+    x, hr = rest_gap()
+    with pytest.raises(FluidModelError) as info:
+        solve_coupled(WinklerWall(x, hr, 5e6, W, H_IN), Failing(C), DP, PS)
+    assert info.value.outcome == "fluid-failed" and "station 12" in str(info.value)
+    assert "iteration 2" in str(info.value)

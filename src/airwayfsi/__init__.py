@@ -23,6 +23,7 @@ from .coupling import (
     solve_coupled,
 )
 from .fluid import Bernoulli, Channel, FluidSolution
+from .fluid.rnsp_model import RNSP
 from .study import SweepPoint, SweepResult, sweep
 
 __all__ = [
@@ -38,6 +39,7 @@ __all__ = [
     "CouplingSettings",
     "FEWall",
     "FluidSolution",
+    "RNSP",
     "SweepPoint",
     "SweepResult",
     "WinklerWall",

@@ -6,6 +6,7 @@ from .iteration import (
     CoupledSolution,
     CouplingError,
     CouplingSettings,
+    FluidModelError,
     solve_coupled,
 )
 from .relaxation import AitkenRelaxation, ConstantRelaxation, Relaxation, make_relaxation
@@ -20,6 +21,7 @@ __all__ = [
     "CouplingError",
     "CouplingSettings",
     "FEWall",
+    "FluidModelError",
     "Relaxation",
     "Wall",
     "WinklerWall",

@@ -47,6 +47,12 @@ class ConvergenceError(CouplingError):
     outcome = "not-converged"
 
 
+class FluidModelError(CouplingError):
+    """The fluid model failed on an iterate (e.g. a marching model that did not converge)."""
+
+    outcome = "fluid-failed"
+
+
 class ClosureError(CouplingError):
     """The wall reached the opposite wall (complete closure: apnea, not modelled yet)."""
 
@@ -149,6 +155,19 @@ def _channel(wall: Wall, gap: FloatArray) -> Channel:
     return Channel(wall.x_m, gap, wall.width_m, wall.inlet_height_m)
 
 
+def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
+           outlet_pressure_Pa: float, k: int, residuals: list[float]) -> FluidSolution:
+    """``fluid.solve`` with its failures turned into :class:`FluidModelError`."""
+    try:
+        return fluid.solve(channel, pressure_drop_Pa, outlet_pressure_Pa)
+    except (RuntimeError, ValueError, ArithmeticError) as err:
+        where = "on the rigid channel" if k == 0 else f"in coupling iteration {k}"
+        raise FluidModelError(
+            f"the {getattr(fluid, 'name', 'fluid')} model failed at Δp = {pressure_drop_Pa:.6g} "
+            f"Pa {where} (minimum gap {float(np.min(channel.h_m)):.6g} m): "
+            f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
+
+
 def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,
                       outlet_pressure_Pa: float) -> FloatArray | None:
     """``∂r/∂d = −C ∂p/∂h − I`` (n, n) at the gap ``h``, or None without a compliance matrix.
@@ -210,7 +229,7 @@ def solve_coupled(
     relax = relaxation if relaxation is not None else AitkenRelaxation()
     relax.reset()
     h_rest = wall.h_rest_m
-    rigid = fluid.solve(_channel(wall, h_rest), pressure_drop_Pa, outlet_pressure_Pa)
+    rigid = _fluid(fluid, _channel(wall, h_rest), pressure_drop_Pa, outlet_pressure_Pa, 0, [])
     d = (np.zeros_like(h_rest) if initial_displacement_m is None
          else np.array(initial_displacement_m, dtype=float, copy=True))
     residuals: list[float] = []
@@ -224,7 +243,8 @@ def solve_coupled(
                 f"closure at Δp = {pressure_drop_Pa:.6g} Pa: the wall reached the opposite wall "
                 f"at x = {wall.x_m[i]:.6g} m (gap {gap[i]:.3g} m) in iteration {k}; contact is "
                 "not modelled", pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
-        sol = fluid.solve(_channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa)
+        sol = _fluid(fluid, _channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa, k,
+                     residuals)
         d_new = wall.displacement(sol.pressure_Pa)
         r = d_new - d
         res = float(np.linalg.norm(r) / max(np.linalg.norm(d_new),
@@ -242,7 +262,8 @@ def solve_coupled(
                 raise ClosureError(
                     f"closure at Δp = {pressure_drop_Pa:.6g} Pa at x = {wall.x_m[i]:.6g} m",
                     pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
-            final = fluid.solve(_channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa)
+            final = _fluid(fluid, _channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa, k,
+                           residuals)
             return CoupledSolution(
                 pressure_drop_Pa=float(pressure_drop_Pa), x_m=wall.x_m, h_rest_m=h_rest,
                 gap_m=gap, displacement_m=d_new, fluid=final, rigid=rigid, iterations=k,

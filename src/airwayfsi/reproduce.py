@@ -220,12 +220,20 @@ def _claims(runs: dict[str, _Run]) -> list[Claim]:
         nr = 1 - r.table1.constriction_height_m / r.table1.constriction_height_rest_m
         same_sign = nb > 0 and nr > 0
         diff = abs(nr - nb) / max(abs(nb), 1e-300)
+        rb = b.sweep.column("constriction_height_ratio")
+        rr = r.sweep.column("constriction_height_ratio")
+        both_monotone = bool(np.all(np.diff(rb) < 0) and np.all(np.diff(rr) < 0))
+        evidence = (f"narrowing at {b.table1.pressure_drop_Pa:g} Pa: Bernoulli {nb * 100:.4f} %, "
+                    f"RNS/P {nr * 100:.4f} %; relative difference {diff * 100:.2f} %")
         out.append(Claim(
-            "Bernoulli and RNS/P agree qualitatively (both narrow the constriction) and differ "
-            "quantitatively in the constriction-height change (paper §4)",
-            same_sign and diff > 0.05,
-            f"narrowing at 600 Pa: Bernoulli {nb * 100:.4f} %, RNS/P {nr * 100:.4f} %; relative "
-            f"difference {diff * 100:.1f} %"))
+            "Bernoulli and RNS/P give the same qualitative behaviour: both narrow the "
+            "constriction, monotonically in Δp (paper §3–4)", same_sign and both_monotone,
+            evidence))
+        out.append(Claim(
+            "Bernoulli and RNS/P differ significantly (taken here as > 5 %) in the "
+            "constriction-height change (paper §4, fig. 8)", diff > 0.05,
+            evidence + "; with this reconstruction (RNS/P started at h = k·hc from a Bernoulli "
+            "inlet region, free jet past separation) the two models nearly coincide"))
     return out
 
 
@@ -313,6 +321,21 @@ def _assumptions(runs: dict[str, _Run]) -> list[tuple[str, str, str]]:
                 (label, "upper wall", "rigid, flat, at 2R + hc = "
                  f"{(2 * g.radius_m + g.gap_m) * 1e3:g} mm (assumed)"),
                 (label, "support", "lower half of the cylinder clamped (assumed rigid cradle)"),
+            ]
+        if c.case == "palate":
+            pc = c.palate
+            rows += [
+                (label, "velum", "synthetic default shape (model-defaults §2; the paper's "
+                 "traced contour is not published)" if pc.source == "default" else
+                 f"{pc.source}: {pc.velum_file}"),
+                (label, "minimum gap at rest hc", f"{pc.gap_m * 1e3:g} mm (pharyngeal wall "
+                 f"{'placed to give it' if pc.place_pharynx else 'as given'})"),
+                (label, "channel width w", f"{pc.width_m * 1e3:g} mm (assumed)"),
+                (label, "inlet area A0", "w × gap at the first station" if pc.inlet_height_m
+                 is None else f"w × {pc.inlet_height_m * 1e3:g} mm"),
+                (label, "other faces", "reference pressure "
+                 f"{'ps' if pc.reference_pressure_Pa is None else pc.reference_pressure_Pa}"),
+                (label, "support", "root (attached to the hard palate) clamped"),
             ]
         rows += [
             (label, "material", f"linear elastic, E = {c.material.youngs_modulus_Pa:g} Pa, "

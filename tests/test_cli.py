@@ -155,3 +155,26 @@ def test_bad_fluid_options_name_the_option(tmp_path: Path, args: list[str], need
     r = runner.invoke(app, ["fluid", str(prof), *args, "--out", str(out)])
     assert r.exit_code == 2 and needle in r.output, r.output
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_fluid_navier_stokes_reference_agrees_with_rnsp(tmp_path: Path) -> None:
+    """The NS reference on a slender bump at Re = 40 through the CLI; RNS/P within 5 %
+    (measured: Δp 1.633 Pa NS vs 1.664 Pa RNS/P, 1.8 %)."""
+    h0 = 2e-3
+    x = np.linspace(-10 * h0, 20 * h0, 301)
+    yl = 0.5 * h0 * np.exp(-((x / (2.5 * h0)) ** 2))
+    lines = ["x_m,y_lower_m,y_upper_m"] + [f"{a:.17g},{b:.17g},{h0:.17g}"
+                                          for a, b in zip(x, yl, strict=True)]
+    prof = write(tmp_path, "bump.csv", "\n".join(lines) + "\n")
+    res = {}
+    for model in ("navier-stokes", "rnsp"):
+        out = tmp_path / model
+        r = runner.invoke(app, ["fluid", str(prof), "--model", model, "--flow-rate", "1.5e-5",
+                                "--width", "0.025", "--out", str(out)])
+        assert r.exit_code == 0, r.output
+        res[model] = json.loads((out / "summary.json").read_text())
+        with (out / "profile.csv").open() as fh:
+            assert "tau_lower_Pa" in next(csv.reader(fh))
+    assert res["navier-stokes"]["pressure_drop_Pa"] == pytest.approx(
+        res["rnsp"]["pressure_drop_Pa"], rel=0.05)

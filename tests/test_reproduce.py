@@ -64,3 +64,37 @@ def test_two_runs_give_identical_csvs(quick_run: tuple[Path, dict[str, object]],
     reproduce(again, QUICK)
     for f in sorted(out.glob("*.csv")):
         assert (again / f.name).read_bytes() == f.read_bytes(), f.name
+
+
+REFERENCE = Path(__file__).parent / "data" / "reproduction_reference.json"
+REGEN = "AIRWAYFSI_REGEN_REFERENCE"
+
+
+@pytest.mark.slow
+def test_full_run_matches_stored_numbers(tmp_path: Path) -> None:
+    """The key numbers of the full reproduction against stored values.
+
+    After a deliberate change that moves them, re-store with
+    ``AIRWAYFSI_REGEN_REFERENCE=1 python -m pytest tests/test_reproduce.py -k stored``
+    and commit ``tests/data/reproduction_reference.json`` with a note saying why.
+    """
+    import os
+
+    numbers = reproduce(tmp_path / "full")
+    keys = ("constriction_height_ratio", "flow_rate_m3_s", "flow_rate_rigid_m3_s",
+            "constriction_height_m", "sweep_max_ratio_drop")
+    got = {case: {k: v[k] for k in keys} for case, v in numbers.items()
+           if isinstance(v, dict) and "flow_rate_m3_s" in v}
+    if os.environ.get(REGEN):
+        REFERENCE.write_text(json.dumps(got, indent=2, sort_keys=True) + "\n")
+        pytest.skip(f"reference re-stored in {REFERENCE}")
+    ref = json.loads(REFERENCE.read_text())
+    assert set(got) == set(ref), f"cases changed; re-store with {REGEN}=1"
+    for case, vals in ref.items():
+        for k, v in vals.items():
+            # narrowing-sensitive quantities: 1e-6 of the narrowing; the rest 1e-9 relative
+            if k in ("constriction_height_ratio", "sweep_max_ratio_drop"):
+                tol = 1e-6 * max(abs(1 - ref[case]["constriction_height_ratio"]), 1e-6)
+                assert got[case][k] == pytest.approx(v, abs=tol), (case, k)
+            else:
+                assert got[case][k] == pytest.approx(v, rel=1e-9), (case, k)

@@ -194,8 +194,9 @@ def fluid(
     profile: Annotated[Path, typer.Argument(
         help="Channel table, CSV with header x_m,h_m (the gap) or x_m,y_lower_m,y_upper_m "
         "(both walls).")],
-    model: Annotated[Literal["bernoulli", "rnsp"], typer.Option(
-        help="Fluid model.")] = "bernoulli",
+    model: Annotated[Literal["bernoulli", "rnsp", "navier-stokes"], typer.Option(
+        help="Fluid model; navier-stokes is a (slow) steady 2D reference for rigid "
+        "channels.")] = "bernoulli",
     dp: Annotated[float | None, typer.Option(
         "--dp", help="Pressure drop Δp = p0 − ps (Pa); 600 unless --flow-rate is given.")] = None,
     flow_rate: Annotated[float | None, typer.Option(
@@ -238,6 +239,9 @@ def fluid(
              "outlet_pressure_Pa": "--outlet-pressure", "rnsp_start_ratio": "--start-ratio",
              "rnsp_n_eta": "--n-eta", "rnsp_eta_clustering": "--eta-clustering",
              "rnsp_n_x": "--n-x"}
+    if model == "navier-stokes":
+        _navier_stokes(profile, dp, flow_rate, width, rho, mu, outlet_pressure, out)
+        return
     try:
         fc = FluidConfig(model=model, pressure_drop_Pa=600.0 if dp is None else dp,
                          separation_coefficient=c, density_kg_m3=rho, viscosity_Pa_s=mu,
@@ -299,6 +303,73 @@ def fluid(
         console.print(f"RNS/P: Re = {march.reynolds_number:.5g}, domain start x = "
                       f"{sol.extras['rnsp_start_x_m']:.6g} m, peak wall shear "
                       f"{sol.extras['wall_shear_max_Pa']:.5g} Pa", highlight=False)
+    console.print(f"results written to {out}", highlight=False)
+
+
+def _navier_stokes(profile: Path, dp: float | None, flow_rate: float | None, width: float,
+                   rho: float, mu: float, outlet_pressure: float, out: Path) -> None:
+    """``fluid --model navier-stokes``: the steady NS reference on a rigid channel."""
+    import numpy as np
+
+    from .fluid import FluidSolution
+    from .fluid.navier_stokes import (
+        NavierStokesBracketError,
+        NavierStokesConvergenceError,
+        solve_navier_stokes,
+        solve_navier_stokes_pressure_drop,
+    )
+    from .io import ProfileError, read_channel_profile, write_fluid
+
+    for name, value in (("--rho", rho), ("--mu", mu), ("--width", width)):
+        if not (math.isfinite(value) and value > 0):
+            _fail(f"invalid option: {name} must be a finite number > 0, got {value!r}")
+    if dp is not None and not (math.isfinite(dp) and dp > 0):
+        _fail(f"invalid option: --dp must be > 0 (Pa) for navier-stokes, got {dp!r}")
+    try:
+        prof = read_channel_profile(profile)
+    except ProfileError as err:
+        _fail(str(err))
+        raise
+    x, h = prof.x_m, prof.h_m
+    lower, upper = prof.walls_m if prof.walls_m is not None else (np.zeros_like(h), h)
+    t0 = time.perf_counter()
+    try:
+        with console.status("solving the Navier–Stokes reference (Reynolds continuation)"):
+            if flow_rate is not None:
+                res = solve_navier_stokes(x, lower, upper, flow_rate, width_m=width,
+                                          density_kg_m3=rho, viscosity_Pa_s=mu)
+            else:
+                res = solve_navier_stokes_pressure_drop(x, lower, upper,
+                                                        600.0 if dp is None else dp,
+                                                        width_m=width, density_kg_m3=rho,
+                                                        viscosity_Pa_s=mu)
+    except ValueError as err:
+        _fail(str(err))
+        raise
+    except (NavierStokesConvergenceError, NavierStokesBracketError) as err:
+        _fail(f"the Navier–Stokes solve failed: {err}", code=3)
+        raise
+    drop = float(-res.pressure_Pa[-1])
+    i_min = int(np.argmin(h))
+    sol = FluidSolution(
+        x_m=x, pressure_Pa=outlet_pressure + drop + res.pressure_Pa,
+        flow_rate_m3_s=res.flow_rate_m3_s, constriction_x_m=float(x[i_min]),
+        constriction_height_m=float(h[i_min]), separation_x_m=res.separation_x_m,
+        pressure_drop_Pa=drop, model="navier-stokes",
+        extras={"reynolds_number": res.reynolds_number,
+                "wall_shear_max_Pa": float(np.max(np.abs(np.concatenate(
+                    [res.tau_lower_Pa, res.tau_upper_Pa])))),
+                "solve_time_s": time.perf_counter() - t0},
+        wall_shear_lower_Pa=res.tau_lower_Pa, wall_shear_upper_Pa=res.tau_upper_Pa,
+        reattachment_x_m=res.reattachment_x_m)
+    write_fluid(out, sol, h, {"width_m": width, "profile": str(profile),
+                              "imposed": "pressure_drop" if flow_rate is None else "flow_rate",
+                              "density_kg_m3": rho, "viscosity_Pa_s": mu},
+                walls_m=prof.walls_m)
+    console.print(f"Navier–Stokes: Δp = {drop:.6g} Pa, φ = {res.flow_rate_m3_s:.6g} m³/s, "
+                  f"Re = {res.reynolds_number:.5g}, separation at "
+                  f"{'none' if res.separation_x_m is None else f'{res.separation_x_m:.6g} m'}",
+                  highlight=False)
     console.print(f"results written to {out}", highlight=False)
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -47,6 +48,9 @@ def main() -> None:
         "direct": {"coupling": {"operator": "direct"}},
         "compliance": {"coupling": {"operator": "compliance"}},
     }
+    cache = tempfile.mkdtemp(prefix="airwayfsi-bench-")  # start with a cold operator cache
+    for v in variants.values():
+        v["coupling"]["cache_dir"] = cache
     dps = np.linspace(0.0, 1200.0, 30)
     rows = []
     for name, over in variants.items():
@@ -59,6 +63,9 @@ def main() -> None:
         its = sum(p.iterations for p in res.points)
         rows.append((name, case, setup, t_one, sol.iterations, t_sweep, its,
                      sol.constriction_height_m))
+    t0 = time.perf_counter()
+    warm = af.build_case(config_from_dict({**mesh, **variants["compliance"]}))
+    warm_setup = time.perf_counter() - t0
     base_one, base_sweep = rows[0][3], rows[0][5]
     case = rows[0][1]
     print(f"mesh: {case.mesh.nelements} elements, {case.solid.ndofs} dofs, "
@@ -70,6 +77,8 @@ def main() -> None:
               f"{t_sw:9.3f} {its:5d} {base_sweep / t_sw:8.1f}  {hc:.12e}")
         print(f"{'':<11} setup parts: " + ", ".join(f"{k} {v:.3f} s"
                                                    for k, v in c.setup_seconds.items()))
+    print(f"compliance set-up again with the operator cached on disk: {warm_setup:.3f} s "
+          f"({', '.join(f'{k} {v:.3f} s' for k, v in warm.setup_seconds.items())})")
 
 
 if __name__ == "__main__":

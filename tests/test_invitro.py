@@ -21,7 +21,7 @@ def test_compliance_operator_equals_the_sparse_solve(coarse_case: af.Case) -> No
 
 def test_table1_converges_and_narrows(coarse_case: af.Case) -> None:
     sol = coarse_case.solve()
-    assert sol.converged and sol.residuals[-1] < 1e-10
+    assert sol.converged and sol.residuals[-1] < 1e-9  # the default tolerance
     # measured: 6 iterations with Aitken from ω = 0.5
     assert sol.iterations <= 8
     assert sol.constriction_height_rest_m == pytest.approx(1.1e-3, rel=1e-12)

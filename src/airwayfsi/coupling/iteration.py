@@ -8,9 +8,11 @@ Each iteration::
     r_k = d̃ − d_k                         # fixed-point residual
     d_{k+1} = relaxation(d_k, r_k)        # Aitken or constant under-relaxation
 
-until ``‖r_k‖ / ‖d̃‖ < tol_displacement`` and ``|φ_k − φ_{k−1}| / φ_k < tol_flow_rate``. The
-returned state is ``d = d̃`` of the last iteration with the fluid solved once more on it, so the
-reported constriction height, pressure and flow rate belong to one consistent wall shape.
+until ``‖r_k‖ / ‖d̃‖ < tol_displacement`` and the flow rate on the updated wall ``d̃`` differs
+from that of the iterate ``d_k`` by less than ``tol_flow_rate`` (relative). The returned state
+is ``d = d̃`` with the fluid solved on it, so the reported constriction height, pressure and
+flow rate belong to one consistent wall shape. The recorded flow-rate residuals are the
+change between successive iterates while the wall still moves, and that final check after.
 
 A solve that does not converge raises :class:`ConvergenceError` with the residual history; a gap
 that closes (h ≤ 0 somewhere) raises :class:`ClosureError`. Neither returns a state.
@@ -168,6 +170,15 @@ def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
             f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
 
 
+def _relative_change(new: float, old: float | None) -> float:
+    """``|new − old| / |new|`` (1 without a previous value, 0 when both vanish)."""
+    if old is None:
+        return 1.0
+    if new == 0.0:
+        return 0.0 if old == 0.0 else 1.0
+    return abs(new - old) / abs(new)
+
+
 def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,
                       outlet_pressure_Pa: float) -> FloatArray | None:
     """``∂r/∂d = −C ∂p/∂h − I`` (n, n) at the gap ``h``, or None without a compliance matrix.
@@ -250,24 +261,28 @@ def solve_coupled(
         res = float(np.linalg.norm(r) / max(np.linalg.norm(d_new),
                                             settings.absolute_displacement_m * np.sqrt(r.size)))
         phi = sol.flow_rate_m3_s
-        res_phi = (abs(phi - phi_prev) / phi if (phi_prev is not None and phi > 0)
-                   else (0.0 if phi == 0 and phi_prev is not None else 1.0))
         residuals.append(res)
-        phi_residuals.append(res_phi)
-        phi_prev = phi
-        if res < settings.tolerance_displacement and res_phi < settings.tolerance_flow_rate:
-            gap = h_rest - d_new
-            if np.any(gap <= 0):
-                i = int(np.argmin(gap))
+        if res < settings.tolerance_displacement:
+            # the wall has stopped moving: check the flow rate on the updated wall
+            gap_new = h_rest - d_new
+            if np.any(gap_new <= 0):
+                i = int(np.argmin(gap_new))
                 raise ClosureError(
                     f"closure at Δp = {pressure_drop_Pa:.6g} Pa at x = {wall.x_m[i]:.6g} m",
                     pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
-            final = _fluid(fluid, _channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa, k,
-                           residuals)
-            return CoupledSolution(
-                pressure_drop_Pa=float(pressure_drop_Pa), x_m=wall.x_m, h_rest_m=h_rest,
-                gap_m=gap, displacement_m=d_new, fluid=final, rigid=rigid, iterations=k,
-                residuals=residuals, flow_rate_residuals=phi_residuals, strategy=relax.name)
+            final = _fluid(fluid, _channel(wall, gap_new), pressure_drop_Pa,
+                           outlet_pressure_Pa, k, residuals)
+            res_phi = _relative_change(final.flow_rate_m3_s, phi)
+            phi_residuals.append(res_phi)
+            if res_phi < settings.tolerance_flow_rate:
+                return CoupledSolution(
+                    pressure_drop_Pa=float(pressure_drop_Pa), x_m=wall.x_m, h_rest_m=h_rest,
+                    gap_m=gap_new, displacement_m=d_new, fluid=final, rigid=rigid,
+                    iterations=k, residuals=residuals, flow_rate_residuals=phi_residuals,
+                    strategy=relax.name)
+        else:
+            phi_residuals.append(_relative_change(phi, phi_prev))
+        phi_prev = phi
         d = relax.update(d, r, partial(_jacobian_at, wall, fluid, gap, pressure_drop_Pa,
                                        outlet_pressure_Pa))
     raise ConvergenceError(

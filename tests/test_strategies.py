@@ -40,7 +40,7 @@ def test_all_strategies_reach_the_same_invitro_state(invitro: dict[str, af.Case]
         assert sol.constriction_height_m == pytest.approx(
             sols["newton"].constriction_height_m, rel=1e-12)
         assert sol.strategy == s
-    # measured (coarse mesh, tolerance 1e-10): Newton 4, IQN-ILS 5, Aitken 6, constant ~35
+    # measured (coarse mesh, tolerance 1e-10, both Δp): Newton 3, IQN-ILS 5, Aitken 6, constant 35
     assert sols["newton"].iterations <= 6
     assert sols["iqn-ils"].iterations <= 6
     assert sols["constant"].iterations > sols["aitken"].iterations

@@ -26,7 +26,6 @@ station) as for :class:`~airwayfsi.coupling.wall.FEWall`.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 from typing import Literal
 
@@ -38,6 +37,7 @@ from ..fluid.base import FloatArray
 from ..geometry.channel import CurvedChannel, curved_channel
 from ..solid import LinearElasticSolid, SolidState
 from ..solid.elasticity import FACET_INTORDER, hat_weights
+from .wall import LinearFEWallBase
 
 
 class BoundaryChain:
@@ -134,7 +134,7 @@ def chain_pressure_operator(solid: LinearElasticSolid, chain: BoundaryChain) -> 
     return sp.csr_matrix(L @ H)
 
 
-class CurvedWall:
+class CurvedWall(LinearFEWallBase):
     """A linear elastic solid whose wetted boundary faces a rigid curved wall.
 
     Parameters
@@ -160,6 +160,8 @@ class CurvedWall:
     operator : "auto", "compliance" or "direct"
         As for :class:`~airwayfsi.coupling.wall.FEWall`.
     """
+
+    _key_tag = b"airwayfsi-curved-compliance-v1"
 
     def __init__(
         self,
@@ -219,43 +221,6 @@ class CurvedWall:
             else:
                 self._d_ref = np.zeros(self.x_m.size)
         return self._d_ref
-
-    def use_compliance(self, expected_solves: int | None = None) -> bool:
-        """Build the compliance matrix now if allowed and worth it; True if it is in use."""
-        if self._compliance is None and self.operator == "auto" and (
-                expected_solves is None or expected_solves > self.x_m.size):
-            self._compliance = self.compliance_matrix()
-        return self._compliance is not None
-
-    @property
-    def compliance(self) -> FloatArray | None:
-        """The dense compliance matrix ``∂d/∂p`` (m/Pa) if built, else None."""
-        return self._compliance
-
-    def set_compliance(self, matrix: FloatArray) -> None:
-        """Use a precomputed compliance matrix (e.g. from the on-disk cache)."""
-        n = self.x_m.size
-        if matrix.shape != (n, n):
-            raise ValueError(f"compliance matrix must have shape {(n, n)}, got {matrix.shape}")
-        self._compliance = np.array(matrix, dtype=float)
-
-    def operator_key(self) -> str:
-        """SHA-256 of what ``C`` depends on: stiffness, constraints, load operator, sampling."""
-        h = hashlib.sha256(b"airwayfsi-curved-compliance-v1")
-        k = self.solid.stiffness.tocsr()
-        arrays = [k.data, k.indices, k.indptr, self.solid.dirichlet_dofs]
-        for m in (self.load_operator.tocsr(), self.sampling.tocsr()):
-            arrays += [m.data, m.indices, m.indptr, np.asarray(m.shape)]
-        for arr in arrays:
-            h.update(np.ascontiguousarray(arr).tobytes())
-            h.update(str(np.asarray(arr).dtype).encode())
-        return h.hexdigest()
-
-    def compliance_matrix(self) -> FloatArray:
-        """Dense ``C`` (m/Pa), shape (n, n): ``d = C p + d_ref``."""
-        u = self.solid.solve_many(self.load_operator.toarray())
-        self.solves += self.x_m.size
-        return np.asarray(self.sampling @ u)
 
     def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
         """Gap reduction ``d`` (m) for the wall pressure (Pa) on the grid."""

@@ -80,7 +80,69 @@ class WinklerWall:
         return -np.eye(self.x_m.size) / self.stiffness_Pa_m
 
 
-class FEWall:
+class LinearFEWallBase:
+    """What linear finite-element walls share: the compliance matrix and its cache key.
+
+    Subclasses set ``solid``, ``load_operator`` (ndofs, n), ``sampling`` (n, ndofs_u), ``x_m``,
+    ``operator``, ``solves`` and ``_compliance`` in their constructor.
+    """
+
+    _key_tag = b"airwayfsi-compliance-v1"
+    solid: LinearElasticSolid
+    load_operator: sp.csc_matrix
+    sampling: sp.csr_matrix
+    x_m: FloatArray
+    operator: str
+    solves: int
+    _compliance: FloatArray | None
+
+    def use_compliance(self, expected_solves: int | None = None) -> bool:
+        """Build the compliance matrix now if allowed and worth it; True if it is in use.
+
+        With ``operator="auto"`` it is built when ``expected_solves`` exceeds the number of grid
+        nodes (one solve per node builds it); ``"compliance"`` always has it, ``"direct"`` never.
+        """
+        if self._compliance is None and self.operator == "auto" and (
+                expected_solves is None or expected_solves > self.x_m.size):
+            self._compliance = self.compliance_matrix()
+        return self._compliance is not None
+
+    @property
+    def compliance(self) -> FloatArray | None:
+        """The dense compliance matrix ``∂d/∂p`` (m/Pa) if built, else None."""
+        return self._compliance
+
+    def set_compliance(self, matrix: FloatArray) -> None:
+        """Use a precomputed compliance matrix (e.g. from the on-disk cache)."""
+        n = self.x_m.size
+        if matrix.shape != (n, n):
+            raise ValueError(f"compliance matrix must have shape {(n, n)}, got {matrix.shape}")
+        self._compliance = np.array(matrix, dtype=float)
+
+    def operator_key(self) -> str:
+        """SHA-256 of everything the compliance matrix depends on.
+
+        The stiffness matrix (so mesh, material and element), the constrained dofs, the load
+        operator (wetted boundary, fluid grid) and the displacement sampling (grid, slopes).
+        """
+        h = hashlib.sha256(self._key_tag)
+        k = self.solid.stiffness.tocsr()
+        arrays = [k.data, k.indices, k.indptr, self.solid.dirichlet_dofs]
+        for m in (self.load_operator.tocsr(), self.sampling.tocsr()):
+            arrays += [m.data, m.indices, m.indptr, np.asarray(m.shape)]
+        for a in arrays:
+            h.update(np.ascontiguousarray(a).tobytes())
+            h.update(str(np.asarray(a).dtype).encode())
+        return h.hexdigest()
+
+    def compliance_matrix(self) -> FloatArray:
+        """Dense ``C`` (m/Pa), shape (n, n): ``d = C p``; one factorised solve per column."""
+        u = self.solid.solve_many(self.load_operator.toarray())
+        self.solves += self.x_m.size
+        return np.asarray(self.sampling @ u)
+
+
+class FEWall(LinearFEWallBase):
     """A linear elastic solid whose wetted surface faces a rigid flat wall.
 
     Parameters
@@ -145,51 +207,6 @@ class FEWall:
         elif operator not in ("direct", "auto"):
             raise ValueError(
                 f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
-
-    def use_compliance(self, expected_solves: int | None = None) -> bool:
-        """Build the compliance matrix now if allowed and worth it; True if it is in use.
-
-        With ``operator="auto"`` it is built when ``expected_solves`` exceeds the number of grid
-        nodes (one solve per node builds it); ``"compliance"`` always has it, ``"direct"`` never.
-        """
-        if self._compliance is None and self.operator == "auto" and (
-                expected_solves is None or expected_solves > self.x_m.size):
-            self._compliance = self.compliance_matrix()
-        return self._compliance is not None
-
-    @property
-    def compliance(self) -> FloatArray | None:
-        """The dense compliance matrix ``∂d/∂p`` (m/Pa) if built, else None."""
-        return self._compliance
-
-    def set_compliance(self, matrix: FloatArray) -> None:
-        """Use a precomputed compliance matrix (e.g. from the on-disk cache)."""
-        n = self.x_m.size
-        if matrix.shape != (n, n):
-            raise ValueError(f"compliance matrix must have shape {(n, n)}, got {matrix.shape}")
-        self._compliance = np.array(matrix, dtype=float)
-
-    def operator_key(self) -> str:
-        """SHA-256 of everything the compliance matrix depends on.
-
-        The stiffness matrix (so mesh, material and element), the constrained dofs, the load
-        operator (wetted boundary, fluid grid) and the displacement sampling (grid, slopes).
-        """
-        h = hashlib.sha256(b"airwayfsi-compliance-v1")
-        k = self.solid.stiffness.tocsr()
-        arrays = [k.data, k.indices, k.indptr, self.solid.dirichlet_dofs]
-        for m in (self.load_operator.tocsr(), self.sampling.tocsr()):
-            arrays += [m.data, m.indices, m.indptr, np.asarray(m.shape)]
-        for a in arrays:
-            h.update(np.ascontiguousarray(a).tobytes())
-            h.update(str(np.asarray(a).dtype).encode())
-        return h.hexdigest()
-
-    def compliance_matrix(self) -> FloatArray:
-        """Dense ``C`` (m/Pa), shape (n, n): ``d = C p``; one factorised solve per column."""
-        u = self.solid.solve_many(self.load_operator.toarray())
-        self.solves += self.x_m.size
-        return np.asarray(self.sampling @ u)
 
     def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
         """Gap reduction ``d`` (m) for the wall pressure (Pa) on the grid."""

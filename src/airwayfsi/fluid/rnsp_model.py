@@ -84,6 +84,7 @@ from typing import Literal
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from ._checks import zero_crossings
 from .base import Channel, FloatArray, FluidSolution
 from .rnsp import (
     Backend,
@@ -422,18 +423,7 @@ def separation_points(march: RNSPResult) -> tuple[float | None, float | None]:
 
     Interpolated linearly between marching stations; None where there is no crossing.
     """
-    x, s = march.x_m, wall_shear(march)
-    neg = s <= 0.0
-    down = np.flatnonzero(~neg[:-1] & neg[1:])
-    if down.size == 0:
-        return None, None
-    i = int(down[0])
-    x_sep = float(x[i] + (x[i + 1] - x[i]) * s[i] / (s[i] - s[i + 1]))
-    up = np.flatnonzero(neg[i + 1 : -1] & ~neg[i + 2 :])
-    if up.size == 0:
-        return x_sep, None
-    k = int(up[0]) + i + 1
-    return x_sep, float(x[k] + (x[k + 1] - x[k]) * s[k] / (s[k] - s[k + 1]))
+    return zero_crossings(march.x_m, wall_shear(march))
 
 
 class _Evaluator:

@@ -138,6 +138,10 @@ class Case:
 
     def solid_state(self, solution: CoupledSolution) -> SolidState:
         """Full displacement and solid-pressure fields of a converged solution."""
+        shear = (solution.fluid.wall_shear_lower_Pa
+                 if getattr(self.wall, "applies_shear", False) else None)
+        if shear is not None:
+            return self.wall.state(solution.fluid.pressure_Pa, shear)  # type: ignore[call-arg]
         return self.wall.state(solution.fluid.pressure_Pa)
 
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
@@ -172,7 +176,8 @@ def _build_invitro(config: Config) -> Case:
     operator: Literal["auto", "direct"] = (
         "direct" if config.coupling.operator == "direct" else "auto")
     wall = FEWall(solid, "wetted", geometry.channel_height_m, geometry.wall_slope, (-xf, xf),
-                  geometry.width_m, geometry.channel_height_m, operator)
+                  geometry.width_m, geometry.channel_height_m, operator,
+                  shear=config.fluid.apply_wall_shear)
     case = Case(config, geometry, mesh, solid, wall, make_fluid(config),
                 {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config))
     prepare(case)

@@ -53,6 +53,9 @@ class FluidConfig(_Section):
     density_kg_m3: float = Field(1.2, gt=0, le=2000.0, description="Air density ρ (kg/m³).")
     viscosity_Pa_s: float = Field(1.8e-5, gt=0, le=1.0, description="Dynamic viscosity μ (Pa·s).")
     viscous_loss: bool = Field(False, description="Add the Poiseuille loss −12μφ/w ∫h⁻³dx.")
+    apply_wall_shear: bool = Field(False, description="Load the wall with the fluid's wall shear "
+                                   "stress as a tangential traction (viscous models, in-vitro "
+                                   "case).")
     rnsp_start_ratio: float = Field(
         5.0, ge=1.5, le=100.0, description="RNS/P: the RNS/P domain starts where the gap is "
         "k·hc upstream of the throat (k, -); Bernoulli carries the pressure upstream of it.")

@@ -170,6 +170,14 @@ def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
             f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
 
 
+def _wall_response(wall: Wall, sol: FluidSolution) -> FloatArray:
+    """The wall's gap reduction under the fluid's pressure, and its shear when the wall
+    applies it (``wall.applies_shear``) and the model computes it."""
+    if getattr(wall, "applies_shear", False) and sol.wall_shear_lower_Pa is not None:
+        return np.asarray(wall.displacement(sol.pressure_Pa, sol.wall_shear_lower_Pa))  # type: ignore[call-arg]
+    return np.asarray(wall.displacement(sol.pressure_Pa))
+
+
 def _relative_change(new: float, old: float | None) -> float:
     """``|new − old| / |new|`` (1 without a previous value, 0 when both vanish)."""
     if old is None:
@@ -256,7 +264,7 @@ def solve_coupled(
                 "not modelled", pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
         sol = _fluid(fluid, _channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa, k,
                      residuals)
-        d_new = wall.displacement(sol.pressure_Pa)
+        d_new = _wall_response(wall, sol)
         r = d_new - d
         res = float(np.linalg.norm(r) / max(np.linalg.norm(d_new),
                                             settings.absolute_displacement_m * np.sqrt(r.size)))

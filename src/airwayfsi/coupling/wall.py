@@ -161,6 +161,9 @@ class FEWall(LinearFEWallBase):
         constant.
     width_m, inlet_height_m : float
         Span width and inlet height of the channel (m).
+    shear : bool
+        Also load the wetted surface with the fluid's wall shear stress as a tangential
+        traction (viscous fluid models only; its compliance is built on first use).
     operator : "auto", "compliance" or "direct"
         ``"compliance"`` builds the dense compliance matrix at once; ``"direct"`` solves the sparse
         system at every call; ``"auto"`` solves directly until :meth:`use_compliance` is called
@@ -177,6 +180,7 @@ class FEWall(LinearFEWallBase):
         width_m: float,
         inlet_height_m: float,
         operator: Literal["auto", "compliance", "direct"] = "auto",
+        shear: bool = False,
     ) -> None:
         points, dofs_x, dofs_y = solid.boundary_nodes(boundary)
         keep = (points[0] >= x_range_m[0]) & (points[0] <= x_range_m[1])
@@ -199,6 +203,10 @@ class FEWall(LinearFEWallBase):
         vals = np.concatenate([np.ones(n), -slopes])
         self.sampling = sp.csr_matrix((vals, (rows, cols)), shape=(n, solid.ndofs_u))
         self.load_operator = solid.boundary_pressure_operator(boundary, self.x_m).tocsc()
+        self.applies_shear = shear
+        self.shear_operator = (solid.boundary_shear_operator(boundary, self.x_m).tocsc()
+                               if shear else None)
+        self._shear_compliance: FloatArray | None = None
         self.operator = operator
         self.solves = 0
         self._compliance: FloatArray | None = None
@@ -208,13 +216,27 @@ class FEWall(LinearFEWallBase):
             raise ValueError(
                 f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
 
-    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
-        """Gap reduction ``d`` (m) for the wall pressure (Pa) on the grid."""
+    def displacement(self, pressure_Pa: FloatArray,
+                     shear_Pa: FloatArray | None = None) -> FloatArray:
+        """Gap reduction ``d`` (m) for the wall pressure (Pa) and, when the wall applies it, the
+        wall shear stress (Pa, positive downstream) on the grid."""
         if self._compliance is not None:
-            return self._compliance @ pressure_Pa
-        return np.asarray(self.sampling @ self.state(pressure_Pa).displacement)
+            d = self._compliance @ pressure_Pa
+            if shear_Pa is not None and self.shear_operator is not None:
+                if self._shear_compliance is None:
+                    assert self.shear_operator is not None
+                    u = self.solid.solve_many(self.shear_operator.toarray())
+                    self.solves += self.x_m.size
+                    self._shear_compliance = np.asarray(self.sampling @ u)
+                d = d + self._shear_compliance @ shear_Pa
+            return np.asarray(d)
+        return np.asarray(self.sampling @ self.state(pressure_Pa, shear_Pa).displacement)
 
-    def state(self, pressure_Pa: FloatArray) -> SolidState:
-        """The full solid state (displacement and solid pressure fields) for a wall pressure."""
+    def state(self, pressure_Pa: FloatArray, shear_Pa: FloatArray | None = None) -> SolidState:
+        """The full solid state (displacement and solid pressure fields) for a wall pressure
+        (and wall shear, when applied)."""
         self.solves += 1
-        return self.solid.solve(self.load_operator @ pressure_Pa)
+        load = self.load_operator @ pressure_Pa
+        if shear_Pa is not None and self.shear_operator is not None:
+            load = load + self.shear_operator @ shear_Pa
+        return self.solid.solve(load)

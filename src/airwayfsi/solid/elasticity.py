@@ -510,17 +510,41 @@ class LinearElasticSolid:
         scipy.sparse.csr_matrix
             ``G``, shape ``(ndofs, m)`` (N/m per Pa); pressure rows are 0.
         """
+        fb = self._facet_basis(boundary)
+        return self._traction_operator(fb, x_nodes, -np.asarray(fb.normals))
+
+    def boundary_shear_operator(self, boundary: str, x_nodes: np.ndarray) -> sp.csr_matrix:
+        r"""Linear map from nodal wall shear stress on a 1D ``x`` grid to the FE load.
+
+        The traction is :math:`t = \tau(x)\,\hat t`, with :math:`\hat t` the unit tangent of
+        the boundary oriented downstream (:math:`\hat t_x \ge 0`) and :math:`\tau` the
+        piecewise-linear interpolant of the nodal values (Pa), so a positive shear drags the
+        wall downstream, as the flow does.
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix
+            Shape ``(ndofs, m)`` (N/m per Pa); pressure rows are 0.
+        """
+        fb = self._facet_basis(boundary)
+        n = np.asarray(fb.normals)
+        tangent = np.stack([n[1], -n[0]])
+        tangent = tangent * np.where(tangent[0] < 0.0, -1.0, 1.0)
+        return self._traction_operator(fb, x_nodes, tangent)
+
+    def _traction_operator(self, fb: skfem.FacetBasis, x_nodes: np.ndarray,
+                           direction: np.ndarray) -> sp.csr_matrix:
+        """``∫ f(x) (direction · v) ds`` for hat-interpolated ``f`` on ``x_nodes``."""
         x_nodes = np.asarray(x_nodes, dtype=float)
         if x_nodes.ndim != 1 or x_nodes.size == 0 or np.any(np.diff(x_nodes) <= 0.0):
             raise ValueError("x_nodes must be a non-empty, strictly increasing 1D array")
-        fb = self._facet_basis(boundary)
-        n = np.asarray(fb.normals)  # (2, nfacets, nqp)
+        n = direction  # (2, nfacets, nqp)
         nq_total = fb.dx.size
         cols = np.arange(nq_total).reshape(fb.dx.shape)
         rows_l, cols_l, vals_l = [], [], []
         for i in range(fb.Nbfun):
             phi = np.asarray(fb.basis[i][0])  # (2, nfacets, nqp)
-            vals_l.append((-np.einsum("ifq,ifq->fq", n, phi) * fb.dx).ravel())
+            vals_l.append((np.einsum("ifq,ifq->fq", n, phi) * fb.dx).ravel())
             rows_l.append(np.broadcast_to(fb.element_dofs[i][:, None], fb.dx.shape).ravel())
             cols_l.append(cols.ravel())
         L = sp.csr_matrix(

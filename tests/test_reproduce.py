@@ -48,8 +48,11 @@ def test_report_has_every_section_and_figure(quick_run: tuple[Path, dict[str, ob
     for name in ("fig6_invitro_rest.png", "fig7_invitro_deformed.png",
                  "fig8_constriction_height.png", "fig9_flow_rate.png", "sensitivity.png"):
         assert (out / name).is_file() and f"]({name})" in md
+    assert (out / "palate_table1" / "velum.png").is_file()  # the paper's figure 10
+    assert "](palate_table1/velum.png)" in md
+    assert (out / "palate_table1" / "contour.csv").is_file()
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") >= 5 and "<table>" in page
+    assert page.count("data:image/png;base64,") >= 7 and "<table>" in page
     with (out / "sensitivity.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert {r["parameter"] for r in rows} == {"youngs_modulus_Pa", "gap_m",

@@ -417,10 +417,13 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
             pal = runs["soft palate, Bernoulli"]
             _png(_fig9(pal, "Soft palate flow rate"), tmp / "palate_flow_rate.png")
             figs.append(("palate_flow_rate.png", "Soft palate: flow rate vs Δp"))
-            fig10 = _palate_figure(pal)
-            if fig10 is not None:
-                _png(fig10, tmp / "fig10_palate.png")
-                figs.append(("fig10_palate.png", "Velum at rest and deformed (paper fig. 10)"))
+            sub = tmp / "palate_table1"
+            sub.mkdir()
+            pal.case.write_outputs(sub, pal.table1, pal.case.solid_state(pal.table1))
+            if (sub / "velum.png").is_file():
+                figs.append(("palate_table1/velum.png", "Velum at rest and deformed at Table 1, "
+                             "with the posterior pharyngeal wall (paper fig. 10; data: "
+                             "palate_table1/contour.csv, channel.csv)"))
         write_csv(tmp / "sensitivity.csv", {k: [r[k] for r in sens] for k in sens[0]})
         _png(_sensitivity_figure(sens), tmp / "sensitivity.png")
         figs.append(("sensitivity.png", "Sensitivity of the in-vitro result to E, hc and c"))
@@ -431,11 +434,6 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
         (tmp / "report.md").write_text(md, encoding="utf-8")
         (tmp / "report.html").write_text(_html(md, tmp, figs), encoding="utf-8")
     return {**numbers, "claims": claims, "skipped": skipped}
-
-
-def _palate_figure(run: _Run) -> Any:
-    fn = getattr(run.case, "figure10", None)
-    return fn(run.table1) if callable(fn) else None
 
 
 def _numbers(runs: dict[str, _Run], sens: list[dict[str, Any]]) -> dict[str, Any]:

@@ -96,7 +96,8 @@ class Case:
     def relaxation(self) -> Relaxation:
         """A fresh update strategy as configured."""
         c = self.config.coupling
-        return make_relaxation(c.strategy, c.relaxation, c.iqn_reuse)
+        exact = hasattr(self.fluid, "pressure_jacobian")
+        return make_relaxation(c.strategy, c.relaxation, c.iqn_reuse, broyden=not exact)
 
     def ensure_compliance(self) -> None:
         """Give the wall its compliance matrix: from the cache if there, else built (and stored).

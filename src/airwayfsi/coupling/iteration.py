@@ -192,13 +192,15 @@ def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_d
     """``∂r/∂d = −C ∂p/∂h − I`` (n, n) at the gap ``h``, or None without a compliance matrix.
 
     ``C`` is the wall's compliance; ``∂p/∂h`` the fluid model's ``pressure_jacobian`` when it
-    has one, else central differences.
+    has one, else its ``approximate_pressure_jacobian`` (for Broyden-corrected Newton), else
+    central differences.
     """
     compliance = getattr(wall, "compliance", None)
     if compliance is None:
         return None
     channel = _channel(wall, gap)
-    jac_fn = getattr(fluid, "pressure_jacobian", None)
+    jac_fn = getattr(fluid, "pressure_jacobian", None) or getattr(
+        fluid, "approximate_pressure_jacobian", None)
     if jac_fn is not None:
         p_h = jac_fn(channel, pressure_drop_Pa, outlet_pressure_Pa)
     else:

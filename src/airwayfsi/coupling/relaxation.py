@@ -191,27 +191,47 @@ class NewtonStrategy:
 
     The Jacobian comes from the caller (``jacobian()``): for a linear wall with compliance
     matrix ``C`` and a fluid model with pressure Jacobian ``P = ∂p/∂h``, ``J = −C P − I``.
-    Without it, the step falls back to ``d + omega0 r``.
+    With ``broyden=True`` (a fluid model whose Jacobian is only approximate, such as RNS/P
+    started from the Bernoulli one), ``J`` is taken once per solve and then corrected by
+    Broyden's rank-one updates ``J += (Δr − J Δd) Δdᵀ / (Δd·Δd)``. Without a Jacobian the step
+    falls back to ``d + omega0 r``.
     """
 
     omega0: float = 0.5
+    broyden: bool = False
     name: str = "newton"
+    _jac: FloatArray | None = field(default=None, init=False, repr=False)
+    _prev: tuple[FloatArray, FloatArray] | None = field(default=None, init=False, repr=False)
 
     def reset(self) -> None:
-        """Newton keeps no history."""
+        """Forget the Broyden Jacobian and the last iterate."""
+        self._jac = None
+        self._prev = None
 
     def update(self, d: FloatArray, r: FloatArray,
                jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
-        """Newton step."""
+        """Newton (or Broyden) step."""
         if jacobian is None:
             return d + self.omega0 * r
-        return d - np.linalg.solve(jacobian(), r)
+        if not self.broyden:
+            return d - np.linalg.solve(jacobian(), r)
+        if self._jac is None:
+            self._jac = np.array(jacobian(), dtype=float)
+        elif self._prev is not None:
+            d_prev, r_prev = self._prev
+            dd, dr = d - d_prev, r - r_prev
+            denom = float(dd @ dd)
+            if denom > 0:
+                self._jac += np.outer(dr - self._jac @ dd, dd) / denom
+        self._prev = (d.copy(), r.copy())
+        return d - np.linalg.solve(self._jac, r)
 
 
 STRATEGIES = ("aitken", "constant", "iqn-ils", "newton")
 
 
-def make_relaxation(strategy: str, relaxation: float, reuse: int = 0) -> Relaxation:
+def make_relaxation(strategy: str, relaxation: float, reuse: int = 0,
+                    broyden: bool = False) -> Relaxation:
     """Build a strategy by name: ``"aitken"``, ``"constant"``, ``"iqn-ils"`` or ``"newton"``."""
     if strategy == "aitken":
         return AitkenRelaxation(omega0=relaxation)
@@ -220,5 +240,5 @@ def make_relaxation(strategy: str, relaxation: float, reuse: int = 0) -> Relaxat
     if strategy == "iqn-ils":
         return IQNILS(omega0=relaxation, reuse=reuse)
     if strategy == "newton":
-        return NewtonStrategy(omega0=relaxation)
+        return NewtonStrategy(omega0=relaxation, broyden=broyden)
     raise ValueError(f"coupling.strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")

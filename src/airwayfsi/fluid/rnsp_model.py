@@ -239,6 +239,21 @@ class RNSP:
     # ------------------------------------------------------------------------------------
     # Public solves
     # ------------------------------------------------------------------------------------
+    def approximate_pressure_jacobian(
+        self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
+    ) -> object:
+        """A cheap stand-in for ``∂p/∂h`` (Pa/m): the Bernoulli Jacobian with ``c = 1.2``.
+
+        RNS/P separates near ``h ≈ 1.2 hc`` on the in-vitro channel, so Bernoulli with that
+        coefficient has the right structure (suction growing as the throat closes). The
+        Newton strategy starts from it and corrects it by Broyden updates; an exact Jacobian
+        would cost two RNS/P solves per station.
+        """
+        from .bernoulli import Bernoulli
+
+        return Bernoulli(1.2, self.density_kg_m3, self.viscosity_Pa_s).pressure_jacobian(
+            channel, pressure_drop_Pa, outlet_pressure_Pa)
+
     def solve(
         self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
     ) -> FluidSolution:

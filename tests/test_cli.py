@@ -35,6 +35,10 @@ def test_init_writes_a_valid_commented_config(tmp_path: Path) -> None:
     assert "youngs_modulus_Pa = 800000.0" in text and "# " in text
     r = runner.invoke(app, ["init", "invitro", "--out", str(out)])
     assert r.exit_code == 2 and "exists" in r.output
+    nested = tmp_path / "new" / "dir" / "palate.toml"  # as `make run` does on a fresh clone
+    r = runner.invoke(app, ["init", "palate", "--out", str(nested)])
+    assert r.exit_code == 0, r.output
+    assert 'case = "palate"' in nested.read_text()
 
 
 def test_run_writes_every_output(tmp_path: Path) -> None:

@@ -393,6 +393,7 @@ def init(
     path = out or Path(f"{case}.toml")
     if path.exists() and not force:
         _fail(f"{path} exists; use --force to overwrite")
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)

@@ -1,0 +1,51 @@
+"""Flow limitation of a soft tube: sweep Δp and find the maximal flow rate.
+
+The latex cylinder's effective stiffness is uncertain (published effective moduli of
+water-filled latex tubes are tens of kPa). With E = 5 kPa the narrowing grows to about 30 % at
+600 Pa, and the deformable-wall flow rate stops growing: it peaks and then falls as Δp grows —
+flow limitation proper, the mechanical signature of hypopnea. A sweep with secant predictors
+traces the curve; the point of maximal flow is reported.
+
+Run:  python examples/ex02_flow_limitation_soft_tube.py   (a few seconds)
+
+Module-level results: ``curve`` (SweepResult), ``limitation`` (dict).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import airwayfsi as af
+from airwayfsi.config import config_from_dict
+
+# Parameters
+YOUNGS_MODULUS_PA = 5e3
+PRESSURE_DROPS_PA = np.linspace(0.0, 900.0, 19)
+MESH = {"size_min_m": 4e-4, "size_max_m": 2e-3}  # coarse: the narrowing converges fast
+
+config = config_from_dict({"mesh": MESH, "material": {"youngs_modulus_Pa": YOUNGS_MODULUS_PA},
+                           "coupling": {"strategy": "newton"}})
+case = af.build_case(config)
+curve = case.sweep(PRESSURE_DROPS_PA)
+limitation = curve.flow_limitation()
+
+
+def visualize() -> None:
+    """Write the flow-rate and constriction-height curves next to this script."""
+    from pathlib import Path
+
+    from airwayfsi import plotting
+
+    here = Path(__file__).parent
+    plotting.save(plotting.flow_rate_figure(curve), here / "ex02_flow_rate.png")
+    plotting.save(plotting.constriction_figure(curve), here / "ex02_constriction.png")
+
+
+if __name__ == "__main__":
+    for p in curve.points:
+        ratio = p.solution.constriction_height_m / p.constriction_height_rest_m if p.solution \
+            else float("nan")
+        print(f"Δp = {p.pressure_drop_Pa:6.1f} Pa  {p.outcome:9s}  h_c/h_c,rest = {ratio:.4f}  "
+              f"φ = {p.flow_rate_m3_s * 1e3:.4f} L/s (rigid {p.flow_rate_rigid_m3_s * 1e3:.4f})")
+    print("flow limitation:", limitation)
+    visualize()

@@ -1,0 +1,43 @@
+"""Every example runs and gives its key number (examples double as tests)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+
+
+def load(name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_ex01_invitro_table1() -> None:
+    mod = load("ex01_invitro_table1")
+    assert mod.solution.converged
+    assert mod.narrowing == pytest.approx(1.856e-3, rel=0.01)  # measured 0.1856 %
+
+
+def test_ex02_flow_limitation_soft_tube() -> None:
+    mod = load("ex02_flow_limitation_soft_tube")
+    assert all(p.converged for p in mod.curve.points)
+    # the flow rate peaks inside the range (measured 0.6255 L/s at 650 Pa) and then falls
+    assert mod.limitation["interior"] is True
+    assert mod.limitation["pressure_drop_at_max_flow_Pa"] == pytest.approx(650.0, abs=60.0)
+
+
+@pytest.mark.slow
+def test_ex03_bernoulli_vs_rnsp_channel() -> None:
+    mod = load("ex03_bernoulli_vs_rnsp_channel")
+    d = mod.drops
+    assert d["rnsp"] == pytest.approx(d["navier-stokes"], rel=0.05)  # measured −0.1 %
+    assert d["bernoulli"] < 0.2 * d["navier-stokes"]  # inviscid: misses the friction

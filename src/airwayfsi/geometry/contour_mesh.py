@@ -13,7 +13,7 @@ import numpy as np
 import skfem
 
 from .contour import LabelledContour
-from .mesh import _GMSH_LOCK, _quadratic_mesh
+from .mesh import _GMSH_LOCK, _quadratic_mesh, generate_quadratic, refine_around_point
 
 
 def mesh_contour(
@@ -76,24 +76,10 @@ def mesh_contour(
                 gmsh.option.setNumber("Mesh.MeshSizeMin", size_min_m)
                 gmsh.option.setNumber("Mesh.MeshSizeMax", size_min_m)
             else:
-                fld = gmsh.model.mesh.field
                 centre = geo.addPoint(float(refine_point_m[0]), float(refine_point_m[1]), 0.0)
                 geo.synchronize()
-                dist = fld.add("Distance")
-                fld.setNumbers(dist, "PointsList", [centre])
-                thr = fld.add("Threshold")
-                fld.setNumber(thr, "InField", dist)
-                fld.setNumber(thr, "SizeMin", size_min_m)
-                fld.setNumber(thr, "SizeMax", size_max_m)
-                fld.setNumber(thr, "DistMin", refine_distance_m)
-                fld.setNumber(thr, "DistMax", 4.0 * refine_distance_m)
-                fld.setAsBackgroundMesh(thr)
-            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-            gmsh.option.setNumber("Mesh.Algorithm", 6)
-            gmsh.model.mesh.generate(2)
-            gmsh.model.mesh.setOrder(2)
+                refine_around_point(centre, size_min_m, size_max_m, refine_distance_m)
+            generate_quadratic()
             node_tags, coords, _ = gmsh.model.mesh.getNodes()
             etypes, _, enodes = gmsh.model.mesh.getElements(2)
             edges: dict[str, np.ndarray] = {}

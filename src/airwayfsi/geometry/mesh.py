@@ -56,6 +56,37 @@ def _quadratic_mesh(nodes: np.ndarray, tri6: np.ndarray) -> skfem.MeshTri2:
     return skfem.MeshTri2(np.ascontiguousarray(doflocs), np.ascontiguousarray(m2.t), sort_t=False)
 
 
+def refine_around_point(point_tag: int, size_min_m: float, size_max_m: float,
+                        refine_distance_m: float) -> None:
+    """In the current gmsh model: element size ``size_min_m`` within ``refine_distance_m`` of a
+    point, growing linearly to ``size_max_m`` at four times that distance."""
+    import gmsh
+
+    fld = gmsh.model.mesh.field
+    dist = fld.add("Distance")
+    fld.setNumbers(dist, "PointsList", [point_tag])
+    thr = fld.add("Threshold")
+    fld.setNumber(thr, "InField", dist)
+    fld.setNumber(thr, "SizeMin", size_min_m)
+    fld.setNumber(thr, "SizeMax", size_max_m)
+    fld.setNumber(thr, "DistMin", refine_distance_m)
+    fld.setNumber(thr, "DistMax", 4.0 * refine_distance_m)
+    fld.setAsBackgroundMesh(thr)
+
+
+def generate_quadratic() -> None:
+    """Mesh the current gmsh model in 2D (Frontal-Delaunay, sizes from the background field
+    only) and raise it to order 2 (6-node triangles with mid-nodes on the curves)."""
+    import gmsh
+
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    gmsh.option.setNumber("Mesh.Algorithm", 6)
+    gmsh.model.mesh.generate(2)
+    gmsh.model.mesh.setOrder(2)
+
+
 def mesh_invitro(
     geometry: InVitroGeometry,
     size_min_m: float = 2.0e-4,
@@ -105,22 +136,8 @@ def mesh_invitro(
             gmsh.model.addPhysicalGroup(1, arcs[:2], name="wetted")
             gmsh.model.addPhysicalGroup(1, arcs[2:], name="clamped")
             gmsh.model.addPhysicalGroup(2, [surf], name="solid")
-            fld = gmsh.model.mesh.field
-            dist = fld.add("Distance")
-            fld.setNumbers(dist, "PointsList", [top])
-            thr = fld.add("Threshold")
-            fld.setNumber(thr, "InField", dist)
-            fld.setNumber(thr, "SizeMin", size_min_m)
-            fld.setNumber(thr, "SizeMax", size_max_m)
-            fld.setNumber(thr, "DistMin", refine_distance_m)
-            fld.setNumber(thr, "DistMax", 4.0 * refine_distance_m)
-            fld.setAsBackgroundMesh(thr)
-            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-            gmsh.option.setNumber("Mesh.Algorithm", 6)
-            gmsh.model.mesh.generate(2)
-            gmsh.model.mesh.setOrder(2)
+            refine_around_point(top, size_min_m, size_max_m, refine_distance_m)
+            generate_quadratic()
             tags, coords, _ = gmsh.model.mesh.getNodes()
             etypes, _, enodes = gmsh.model.mesh.getElements(2)
         finally:

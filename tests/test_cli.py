@@ -182,3 +182,20 @@ def test_fluid_navier_stokes_reference_agrees_with_rnsp(tmp_path: Path) -> None:
             assert "tau_lower_Pa" in next(csv.reader(fh))
     assert res["navier-stokes"]["pressure_drop_Pa"] == pytest.approx(
         res["rnsp"]["pressure_drop_Pa"], rel=0.05)
+
+
+def test_sweep_with_continuation_writes_the_branch(tmp_path: Path) -> None:
+    cfg = write(tmp_path, "c.toml", COARSE_TOML + "[material]\nyoungs_modulus_Pa = 5e3\n")
+    out = tmp_path / "sweep"
+    r = runner.invoke(app, ["sweep", str(cfg), "--out", str(out), "--dp-min", "100",
+                            "--dp-max", "500", "--points", "5", "--continuation", "15"])
+    assert r.exit_code == 0, r.output
+    s = json.loads((out / "summary.json").read_text())
+    cont = s["continuation"]
+    assert cont["points"] == 16 and cont["folds"] == []
+    # the soft tube's flow rate peaks on the continued branch (≈ 650 Pa, see ex02)
+    assert 500 < cont["pressure_drop_at_max_flow_Pa"] < 900
+    with (out / "branch.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    dp = [float(x["pressure_drop_Pa"]) for x in rows]
+    assert dp[0] == pytest.approx(500.0) and dp[-1] > dp[0]

@@ -19,6 +19,7 @@ import skfem
 
 from .cache import OperatorCache, default_cache_dir
 from .config import Config
+from .continuation import Branch, LinearWallProblem, trace_branch
 from .coupling import (
     CoupledSolution,
     CouplingSettings,
@@ -136,6 +137,22 @@ class Case:
         return sweep(self.wall, self.fluid, pressure_drops_Pa,
                      self.config.fluid.outlet_pressure_Pa, coupling_settings(self.config),
                      lambda: strategy, progress)
+
+    def trace(self, start: CoupledSolution, steps: int = 40, step: float = 0.1,
+              stop_below_Pa: float = 0.0) -> Branch:
+        """Follow the branch of steady states from ``start`` by pseudo-arclength continuation
+        (through folds, where a Δp sweep stalls); see :mod:`airwayfsi.continuation`.
+
+        Scales: the start's largest gap reduction (at least 1 % of the rest gap) and its Δp.
+        """
+        self.ensure_compliance()
+        problem = LinearWallProblem(self.wall, self.fluid, self.config.fluid.outlet_pressure_Pa)
+        d_scale = max(float(np.max(np.abs(start.displacement_m))),
+                      0.01 * float(np.min(self.wall.h_rest_m)))
+        return trace_branch(problem, start.displacement_m, start.pressure_drop_Pa, step, steps,
+                            displacement_scale_m=d_scale,
+                            pressure_scale_Pa=max(start.pressure_drop_Pa, 1.0),
+                            stop_below_Pa=stop_below_Pa)
 
     def solid_state(self, solution: CoupledSolution) -> SolidState:
         """Full displacement and solid-pressure fields of a converged solution."""

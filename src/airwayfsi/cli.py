@@ -134,6 +134,10 @@ def sweep(
     dp_min: Annotated[float | None, typer.Option(help="First Δp (Pa).")] = None,
     dp_max: Annotated[float | None, typer.Option(help="Last Δp (Pa).")] = None,
     points: Annotated[int | None, typer.Option(help="Number of Δp values.")] = None,
+    continuation: Annotated[int, typer.Option(
+        help="Then follow the branch from the last converged point for this many "
+        "pseudo-arclength steps (through folds): branch.csv and the folds in summary.json.")]
+    = 0,
 ) -> None:
     """The case over a range of Δp (config [study]), rigid and deformable: curve.csv, figures."""
     from .io import write_sweep
@@ -166,8 +170,38 @@ def sweep(
         result = case.sweep(dps, progress=tick)
     t_sweep = time.perf_counter() - t0
     report = case.sweep_report(result)
+    branch_files: list[Any] = []
+    converged = [p for p in result.points if p.solution is not None]
+    if continuation > 0 and converged:
+        from .io import write_csv
+
+        with console.status("pseudo-arclength continuation"):
+            last = converged[-1].solution
+            assert last is not None
+            branch = case.trace(last, steps=continuation)
+        q_max, dp_q_max = branch.max_flow_rate
+        report["continuation"] = {
+            "points": len(branch.points), "stop_reason": branch.stop_reason,
+            "folds": [{"pressure_drop_Pa": f.pressure_drop_Pa,
+                       "constriction_height_m": f.constriction_height_m,
+                       "flow_rate_m3_s": f.flow_rate_m3_s} for f in branch.folds],
+            "max_flow_rate_m3_s": q_max, "pressure_drop_at_max_flow_Pa": dp_q_max}
+        branch_files.append(lambda d: write_csv(d / "branch.csv", {
+            "pressure_drop_Pa": branch.column("pressure_drop_Pa"),
+            "flow_rate_m3_s": branch.column("flow_rate_m3_s"),
+            "constriction_height_m": branch.column("constriction_height_m"),
+            "dpressure_ds": [p.tangent_dp for p in branch.points]}))
+        for f in branch.folds:
+            console.print(f"fold at Δp = {f.pressure_drop_Pa:.6g} Pa (h_c = "
+                          f"{f.constriction_height_m:.6g} m)", highlight=False)
+
+    def extra_files(d: Path) -> None:
+        case.write_sweep_outputs(d, result)
+        for write in branch_files:
+            write(d)
+
     write_sweep(out, result, cfg, {"timing_s": {**case.setup_seconds, "sweep": t_sweep}, **report},
-                extra_files=lambda d: case.write_sweep_outputs(d, result))
+                extra_files=extra_files)
     _warn(report)
     ok = sum(p.converged for p in result.points)
     console.print(f"{ok}/{len(result.points)} points converged in {t_sweep:.2f} s", highlight=False)

@@ -139,7 +139,7 @@ def sweep(
         "pseudo-arclength steps (through folds): branch.csv and the folds in summary.json.")]
     = 0,
 ) -> None:
-    """The case over a range of Δp (config [study]), rigid and deformable: curve.csv, figures."""
+    """The case over a range of Δp (the config's study section), rigid and deformable walls."""
     from .io import write_sweep
     from .study import pressure_range
 

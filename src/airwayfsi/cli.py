@@ -435,6 +435,66 @@ def init(
 
 
 @app.command()
+def study(
+    config: Annotated[Path, typer.Argument(help="Case file (TOML).")],
+    vary: Annotated[list[str], typer.Option(
+        "--vary", help="A parameter and its values, e.g. --vary "
+        "material.youngs_modulus_Pa=2e4,5e4,8e5 (repeatable: every combination is run).")],
+    out: OutOption = Path("results/study"),
+    set_: SetOption = None,
+    workers: Annotated[int, typer.Option(
+        help="Dask worker processes (1: run in this process).", min=1, max=256)] = 1,
+) -> None:
+    """The coupled steady state over a grid of parameters: study.csv, summary.json."""
+    import tomllib
+
+    from .io import atomic_directory, write_csv, write_json
+    from .studies import grid_points, parameter_study
+
+    cfg = _load(config, set_)
+    grid: dict[str, list[Any]] = {}
+    for item in vary:
+        key, sep, raw = item.partition("=")
+        if not sep or "." not in key or not raw.strip():
+            _fail(f"--vary expects section.key=v1,v2,..., got {item!r}")
+        values = []
+        for tok in raw.split(","):
+            try:
+                values.append(tomllib.loads(f"v = {tok.strip()}")["v"])
+            except tomllib.TOMLDecodeError:
+                values.append(tok.strip())
+        grid[key.strip()] = values
+    try:
+        combos = grid_points(grid)
+        for params in combos:  # validate every combination before running anything
+            with_overrides(cfg, params)
+    except (ValueError, ConfigError) as err:
+        _fail(str(err))
+        raise
+    with Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("{task.description}"), TimeElapsedColumn(),
+                  console=err_console) as progress:
+        task = progress.add_task("", total=len(combos))
+        result = parameter_study(cfg, grid, workers=workers, progress=lambda pt: progress.update(
+            task, advance=1, description=f"point {pt.index}: {pt.outcome}"))
+    with atomic_directory(out) as tmp:
+        write_csv(tmp / "study.csv", result.columns())
+        write_json(tmp / "config.json", cfg.model_dump())
+        write_json(tmp / "summary.json", {
+            "points": len(result.points), "grid": grid, "scheduler": result.scheduler,
+            "wall_time_s": result.seconds,
+            "converged_points": sum(p.outcome == "converged" for p in result.points),
+            "failed_points": [{"index": p.index, "parameters": p.parameters,
+                               "outcome": p.outcome, "message": p.message}
+                              for p in result.points if p.outcome != "converged"],
+            "airwayfsi_version": __version__, "config": cfg.model_dump()})
+    ok = sum(p.outcome == "converged" for p in result.points)
+    console.print(f"{ok}/{len(result.points)} points converged in {result.seconds:.1f} s "
+                  f"({result.scheduler})", highlight=False)
+    console.print(f"results written to {out}", highlight=False)
+
+
+@app.command()
 def reproduce(
     out: OutOption = Path("results/reproduction"),
     quick: Annotated[bool, typer.Option(help="Coarse meshes and few points (a smoke test).")]

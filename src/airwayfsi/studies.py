@@ -1,0 +1,138 @@
+"""Parameter studies: the coupled steady state over a grid of parameters, serial or on Dask.
+
+``parameter_study(base, grid)`` runs every combination of the ``grid`` values (dotted config
+keys, e.g. ``{"material.youngs_modulus_Pa": [2e4, 8e5], "geometry.gap_m": [8e-4, 1.1e-3]}``)
+at the configured Δp. Each point builds its own case (mesh, solid, compliance — cached on disk),
+so points are independent tasks: with ``workers > 1`` they run on a local Dask cluster (one
+process per worker, one thread each), otherwise in this process. A point that fails (bad
+parameter combination, no convergence, closure, a fluid-model failure) is recorded with its
+reason and the study goes on. Results come back in grid order whatever the scheduler.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from .config import Config, ConfigError, with_overrides
+
+RESULT_KEYS = ("constriction_height_m", "constriction_height_rest_m",
+               "constriction_height_ratio", "flow_rate_m3_s", "flow_rate_rigid_m3_s",
+               "separation_x_m", "iterations", "seconds")
+
+
+@dataclass(frozen=True)
+class StudyPoint:
+    """One parameter combination: its values, outcome and results (None where it failed)."""
+
+    index: int
+    parameters: dict[str, Any]
+    outcome: str
+    message: str
+    results: dict[str, float | None]
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """All points in grid order, with the scheduler used and the wall time (s)."""
+
+    points: list[StudyPoint]
+    scheduler: str
+    seconds: float
+
+    def columns(self) -> dict[str, list[Any]]:
+        """Table columns: the parameters, ``outcome``, then the results."""
+        names = list(self.points[0].parameters) if self.points else []
+        out: dict[str, list[Any]] = {n: [p.parameters[n] for p in self.points] for n in names}
+        out["outcome"] = [p.outcome for p in self.points]
+        for k in RESULT_KEYS:
+            out[k] = [p.results.get(k) if p.results.get(k) is not None else float("nan")
+                      for p in self.points]
+        return out
+
+
+def grid_points(grid: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
+    """Every combination of the grid values, the last key varying fastest."""
+    if not grid:
+        raise ValueError("the study grid is empty: give at least one parameter with values")
+    for key, values in grid.items():
+        if "." not in key:
+            raise ValueError(f"study parameter {key!r} must be a dotted key like "
+                             "'material.youngs_modulus_Pa'")
+        if len(values) == 0:
+            raise ValueError(f"study parameter {key!r} has no values")
+    keys = list(grid)
+    return [dict(zip(keys, combo, strict=True)) for combo in
+            itertools.product(*(list(grid[k]) for k in keys))]
+
+
+def run_point(config_data: dict[str, Any], parameters: dict[str, Any], index: int) -> StudyPoint:
+    """Solve one point (a top-level function, so Dask can send it to a worker process)."""
+    from .cases import build_case
+    from .config import config_from_dict
+    from .coupling import CouplingError
+
+    t0 = time.perf_counter()
+    empty: dict[str, float | None] = {k: None for k in RESULT_KEYS}
+    try:
+        cfg = with_overrides(config_from_dict(config_data), parameters)
+        sol = build_case(cfg).solve()
+    except ConfigError as err:
+        return StudyPoint(index, parameters, "invalid", str(err), empty)
+    except CouplingError as err:
+        return StudyPoint(index, parameters, err.outcome, str(err), empty)
+    except (RuntimeError, ValueError) as err:
+        return StudyPoint(index, parameters, "failed", f"{type(err).__name__}: {err}", empty)
+    res: dict[str, float | None] = {
+        "constriction_height_m": sol.constriction_height_m,
+        "constriction_height_rest_m": sol.constriction_height_rest_m,
+        "constriction_height_ratio": sol.constriction_height_m / sol.constriction_height_rest_m,
+        "flow_rate_m3_s": sol.fluid.flow_rate_m3_s,
+        "flow_rate_rigid_m3_s": sol.rigid.flow_rate_m3_s,
+        "separation_x_m": sol.fluid.separation_x_m,
+        "iterations": float(sol.iterations),
+        "seconds": time.perf_counter() - t0,
+    }
+    return StudyPoint(index, parameters, "converged", "", res)
+
+
+def parameter_study(
+    base: Config,
+    grid: Mapping[str, Sequence[Any]],
+    workers: int = 1,
+    progress: Callable[[StudyPoint], None] | None = None,
+) -> StudyResult:
+    """Run the grid; ``workers > 1`` uses a local Dask cluster (the ``study`` extra).
+
+    Raises ``ValueError`` for an empty or malformed grid and ``ImportError`` (with the install
+    command) if Dask is asked for but missing; per-point failures are recorded, not raised.
+    """
+    combos = grid_points(grid)
+    data = base.model_dump()
+    t0 = time.perf_counter()
+    points: list[StudyPoint] = []
+    if workers <= 1:
+        for i, params in enumerate(combos):
+            pt = run_point(data, params, i)
+            points.append(pt)
+            if progress:
+                progress(pt)
+        return StudyResult(points, "serial", time.perf_counter() - t0)
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as err:  # pragma: no cover - depends on the environment
+        raise ImportError("workers > 1 needs Dask: pip install 'dask[distributed]'") from err
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        futures = [client.submit(run_point, data, params, i, pure=False)
+                   for i, params in enumerate(combos)]
+        for fut in as_completed(futures):
+            pt = fut.result()
+            points.append(pt)
+            if progress:
+                progress(pt)
+    points.sort(key=lambda p: p.index)
+    return StudyResult(points, f"dask ({workers} workers)", time.perf_counter() - t0)

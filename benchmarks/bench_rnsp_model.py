@@ -10,27 +10,14 @@ nodes of the default mesh), one march at a given flow rate, one coupled steady s
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
-from collections.abc import Callable
 from functools import partial
-from typing import TypeVar
+
+from _timing import median_time
 
 import airwayfsi as af
 from airwayfsi.config import config_from_dict
 from airwayfsi.fluid import RNSP, Channel
 from airwayfsi.study import pressure_range
-
-T = TypeVar("T")
-
-
-def median_time(fn: Callable[[], T], repeats: int) -> tuple[float, T]:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def main() -> None:

@@ -14,23 +14,14 @@ separately (it is cached on disk between runs).
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
 import time
 
 import numpy as np
+from _timing import median_time
 
 import airwayfsi as af
 from airwayfsi.config import config_from_dict
-
-
-def timed(fn, repeats):  # type: ignore[no-untyped-def]
-    ts, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), out
 
 
 def bench_case(case_name: str, dp1: float, tol: dict[str, object], repeats: int) -> None:
@@ -59,7 +50,7 @@ def bench_case(case_name: str, dp1: float, tol: dict[str, object], repeats: int)
         base = None
         ref = None
         for name, case in cases.items():
-            t, sol = timed(lambda c=case, p=dp: c.solve(p), repeats)
+            t, sol = median_time(lambda c=case, p=dp: c.solve(p), repeats)
             assert isinstance(sol, af.CoupledSolution)
             base = base or t
             ref = ref if ref is not None else sol.displacement_m
@@ -70,7 +61,7 @@ def bench_case(case_name: str, dp1: float, tol: dict[str, object], repeats: int)
     print(f"[{case_name}] 50-point sweep 0–{3 * dp1:g} Pa")
     base = None
     for name, case in cases.items():
-        t, res = timed(lambda c=case: c.sweep(dps), max(1, repeats // 2))
+        t, res = median_time(lambda c=case: c.sweep(dps), max(1, repeats // 2))
         assert isinstance(res, af.SweepResult)
         base = base or t
         its = sum(p.iterations for p in res.points)

@@ -11,7 +11,7 @@ from airwayfsi.config import config_from_dict
 
 def test_compliance_operator_equals_the_sparse_solve(coarse_case: af.Case) -> None:
     wall = coarse_case.wall
-    wall.use_compliance()
+    coarse_case.ensure_compliance()
     rng = np.random.default_rng(1)
     for p in (np.linspace(600, -60, wall.x_m.size), rng.normal(size=wall.x_m.size) * 100):
         dense = wall.displacement(p)

@@ -49,3 +49,8 @@ def test_bernoulli_has_no_shear_to_apply(coarse_case: af.Case) -> None:
     a = af.build_case(cfg).solve()
     b = coarse_case.solve()
     assert a.constriction_height_m == pytest.approx(b.constriction_height_m, rel=1e-12)
+
+
+def test_shear_on_the_palate_is_rejected_not_ignored() -> None:
+    with pytest.raises(af.ConfigError, match="apply_wall_shear"):
+        config_from_dict({"case": "palate", "fluid": {"model": "rnsp", "apply_wall_shear": True}})

@@ -130,13 +130,18 @@ class Case:
     def sweep(self, pressure_drops_Pa: Sequence[float] | np.ndarray,
               progress: Callable[[SweepPoint], None] | None = None) -> SweepResult:
         """The coupled steady state at each Δp, in order (see :func:`airwayfsi.study.sweep`)."""
-        if (8 * len(pressure_drops_Pa) > self.wall.x_m.size
-                or self.config.coupling.strategy == "newton"):
-            self.ensure_compliance()
+        self.prepare_sweep(len(pressure_drops_Pa))
         strategy = self.relaxation()  # one object, so IQN-ILS can reuse earlier points' columns
         return sweep(self.wall, self.fluid, pressure_drops_Pa,
                      self.config.fluid.outlet_pressure_Pa, coupling_settings(self.config),
                      lambda: strategy, progress)
+
+    def prepare_sweep(self, points: int) -> None:
+        """Build (or load) the compliance matrix when a sweep of ``points`` Δp values will need
+        more sparse solves (≈ 8 per point) than building it costs (one per grid node), or when
+        the strategy is Newton."""
+        if 8 * points > self.wall.x_m.size or self.config.coupling.strategy == "newton":
+            self.ensure_compliance()
 
     def trace(self, start: CoupledSolution, steps: int = 40, step: float = 0.1,
               stop_below_Pa: float = 0.0) -> Branch:
@@ -158,9 +163,7 @@ class Case:
         """Full displacement and solid-pressure fields of a converged solution."""
         shear = (solution.fluid.wall_shear_lower_Pa
                  if getattr(self.wall, "applies_shear", False) else None)
-        if shear is not None:
-            return self.wall.state(solution.fluid.pressure_Pa, shear)  # type: ignore[call-arg]
-        return self.wall.state(solution.fluid.pressure_Pa)
+        return self.wall.state(solution.fluid.pressure_Pa, shear)
 
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
         """Case-specific ``summary.json`` entries of a run (``"warnings"``: messages for the

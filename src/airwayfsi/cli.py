@@ -155,8 +155,7 @@ def sweep(
     dps = pressure_range(st.pressure_drop_min_Pa, st.pressure_drop_max_Pa, st.points)
     with console.status("meshing, assembling and factorising the solid"):
         case = _build(cfg)
-        if 8 * len(dps) > case.wall.x_m.size:
-            case.ensure_compliance()
+        case.prepare_sweep(len(dps))
     t0 = time.perf_counter()
     with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("{task.description}"), TimeElapsedColumn(),
@@ -212,6 +211,22 @@ def sweep(
     console.print(f"results written to {out}", highlight=False)
 
 
+def _check_width(width: float) -> None:
+    if not (math.isfinite(width) and 0 < width <= 1.0):
+        _fail(f"invalid option: --width (geometry.width_m) must be in (0, 1] m, got {width!r}")
+
+
+def _read_profile(profile: Path) -> Any:
+    """The channel table, or exit 2 naming the line and column."""
+    from .io import ProfileError, read_channel_profile
+
+    try:
+        return read_channel_profile(profile)
+    except ProfileError as err:
+        _fail(str(err))
+        raise
+
+
 def _bernoulli_at_flow_rate(model: Any, channel: Any, flow_rate: float, ps: float) -> Any:
     """Bernoulli's solution at an imposed flow rate: its Δp(φ) = aφ² + bφ is exact, so two
     probe solves give a and b (the separation geometry does not depend on Δp)."""
@@ -262,7 +277,7 @@ def fluid(
     """
     from .fluid import RNSP, Bernoulli, Channel
     from .fluid.rnsp import RNSPBracketError, RNSPConvergenceError, RNSPResult
-    from .io import ProfileError, read_channel_profile, write_fluid
+    from .io import write_fluid
 
     if dp is not None and flow_rate is not None:
         _fail("invalid options: give either --dp or --flow-rate, not both")
@@ -288,13 +303,8 @@ def fluid(
                 f"(got {e.get('input')!r})" for e in err.errors()]
         _fail("invalid option: " + "; ".join(msgs))
         raise
-    if not 0 < width <= 1.0:
-        _fail(f"invalid option: --width (geometry.width_m) must be in (0, 1] m, got {width!r}")
-    try:
-        prof = read_channel_profile(profile)
-    except ProfileError as err:
-        _fail(str(err))
-        raise
+    _check_width(width)
+    prof = _read_profile(profile)
     x, h = prof.x_m, prof.h_m
     channel = Channel.from_profile(x, h, width)
     march: RNSPResult | None = None
@@ -352,18 +362,15 @@ def _navier_stokes(profile: Path, dp: float | None, flow_rate: float | None, wid
         solve_navier_stokes,
         solve_navier_stokes_pressure_drop,
     )
-    from .io import ProfileError, read_channel_profile, write_fluid
+    from .io import write_fluid
 
-    for name, value in (("--rho", rho), ("--mu", mu), ("--width", width)):
+    _check_width(width)
+    for name, value in (("--rho", rho), ("--mu", mu)):
         if not (math.isfinite(value) and value > 0):
             _fail(f"invalid option: {name} must be a finite number > 0, got {value!r}")
     if dp is not None and not (math.isfinite(dp) and dp > 0):
         _fail(f"invalid option: --dp must be > 0 (Pa) for navier-stokes, got {dp!r}")
-    try:
-        prof = read_channel_profile(profile)
-    except ProfileError as err:
-        _fail(str(err))
-        raise
+    prof = _read_profile(profile)
     x, h = prof.x_m, prof.h_m
     lower, upper = prof.walls_m if prof.walls_m is not None else (np.zeros_like(h), h)
     t0 = time.perf_counter()

@@ -256,6 +256,8 @@ class Config(_Section):
                              "[palate]")
         if self.case == "invitro" and self.palate != PalateConfig():
             raise ValueError("[palate] applies to case = 'palate' only")
+        if self.case == "palate" and self.fluid.apply_wall_shear:
+            raise ValueError("fluid.apply_wall_shear is implemented for case = 'invitro' only")
         return self
 
 

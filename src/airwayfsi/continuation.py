@@ -28,7 +28,13 @@ from typing import Protocol
 import numpy as np
 
 from .coupling.wall import Wall
-from .fluid.base import Channel, FloatArray, FluidModel
+from .fluid.base import (
+    Channel,
+    FloatArray,
+    FluidModel,
+    finite_difference_jacobian,
+    pressure_jacobian,
+)
 
 
 class SteadyProblem(Protocol):
@@ -52,15 +58,13 @@ class SteadyProblem(Protocol):
 
 def _pressure_jacobians(fluid: FluidModel, channel: Channel, dp: float, ps: float,
                         rel_step: float = 1e-6) -> tuple[FloatArray, FloatArray]:
-    """``∂p/∂h`` (n, n) and ``∂p/∂λ`` (n,), analytic where the model provides it."""
-    jac = getattr(fluid, "pressure_jacobian", None)
-    if jac is not None:
-        p_h = jac(channel, dp, ps)
-        p_h = p_h.toarray() if hasattr(p_h, "toarray") else p_h
-    else:
-        from .fluid.bernoulli import finite_difference_jacobian
-
-        p_h = finite_difference_jacobian(fluid, channel, dp, ps)
+    """``∂p/∂h`` (n, n, dense; exact: central differences where the model has only an
+    approximation, since the corrector needs the true Jacobian) and ``∂p/∂λ`` (n,) by central
+    differences in Δp."""
+    jac, exact = pressure_jacobian(fluid, channel, dp, ps)
+    if not exact:
+        jac = finite_difference_jacobian(fluid, channel, dp, ps)
+    p_h = jac.toarray() if hasattr(jac, "toarray") else np.asarray(jac)
     step = rel_step * max(abs(dp), 1.0)
     p_plus = fluid.solve(channel, dp + step, ps).pressure_Pa
     p_minus = fluid.solve(channel, max(dp - step, 0.0), ps).pressure_Pa

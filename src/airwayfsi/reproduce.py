@@ -112,8 +112,13 @@ def _run_case(name: str, cfg: Config, settings: ReproduceSettings,
     dps = np.linspace(0.0, settings.sweep_max_factor * dp1, settings.sweep_points)
     progress(f"{name}: sweep of {len(dps)} pressure drops")
     sweep = case.sweep(dps)
-    progress(f"{name}: Table 1 point")
-    sol = case.solve(dp1)
+    # Table 1's Δp is one of the sweep points (0, dp1/6, …, dp1, …): reuse its state
+    at_dp1 = [p.solution for p in sweep.points if p.pressure_drop_Pa == dp1 and p.solution]
+    if at_dp1:
+        sol = at_dp1[0]
+    else:
+        progress(f"{name}: Table 1 point")
+        sol = case.solve(dp1)
     return _Run(name, cfg, case, sol, sweep, time.perf_counter() - t0)
 
 

@@ -43,7 +43,7 @@ class SweepPoint:
     message : str
         Why the point failed (empty when converged).
     iterations : int
-        Coupling iterations spent.
+        Coupling iterations spent on the point, retries and intermediate steps included.
     """
 
     pressure_drop_Pa: float
@@ -164,6 +164,7 @@ def sweep(
         spent = 0
         try:
             sol = attempt(float(dp))
+            spent = sol.iterations
         except CouplingError as err:
             spent += err.iterations
             sol, failure = None, err
@@ -182,8 +183,7 @@ def sweep(
                         sol, failure = None, err2
         if sol is not None:
             pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
-                            "converged", sol, "", spent + sol.iterations if spent else
-                            sol.iterations)
+                            "converged", sol, "", spent)
             if not history or history[-1][0] != float(dp):
                 history.append((float(dp), sol.displacement_m))
         else:

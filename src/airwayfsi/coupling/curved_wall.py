@@ -222,13 +222,16 @@ class CurvedWall(LinearFEWallBase):
                 self._d_ref = np.zeros(self.x_m.size)
         return self._d_ref
 
-    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
+    applies_shear = False  # the wall shear traction is only implemented for FEWall so far
+
+    def displacement(self, pressure_Pa: FloatArray,
+                     shear_Pa: FloatArray | None = None) -> FloatArray:
         """Gap reduction ``d`` (m) for the wall pressure (Pa) on the grid."""
         if self._compliance is not None:
             return np.asarray(self._compliance @ pressure_Pa + self._offset())
         return np.asarray(self.sampling @ self.state(pressure_Pa).displacement)
 
-    def state(self, pressure_Pa: FloatArray) -> SolidState:
+    def state(self, pressure_Pa: FloatArray, shear_Pa: FloatArray | None = None) -> SolidState:
         """The full solid state for a wall pressure on the grid (and ``p_ref`` elsewhere)."""
         self.solves += 1
         return self.solid.solve(self.load_operator @ pressure_Pa + self._ref())

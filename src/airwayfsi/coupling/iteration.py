@@ -25,7 +25,7 @@ from functools import partial
 
 import numpy as np
 
-from ..fluid.base import Channel, FloatArray, FluidModel, FluidSolution
+from ..fluid.base import Channel, FloatArray, FluidModel, FluidSolution, pressure_jacobian
 from .relaxation import AitkenRelaxation, Relaxation
 from .wall import Wall
 
@@ -173,9 +173,8 @@ def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
 def _wall_response(wall: Wall, sol: FluidSolution) -> FloatArray:
     """The wall's gap reduction under the fluid's pressure, and its shear when the wall
     applies it (``wall.applies_shear``) and the model computes it."""
-    if getattr(wall, "applies_shear", False) and sol.wall_shear_lower_Pa is not None:
-        return np.asarray(wall.displacement(sol.pressure_Pa, sol.wall_shear_lower_Pa))  # type: ignore[call-arg]
-    return np.asarray(wall.displacement(sol.pressure_Pa))
+    shear = sol.wall_shear_lower_Pa if getattr(wall, "applies_shear", False) else None
+    return np.asarray(wall.displacement(sol.pressure_Pa, shear))
 
 
 def _relative_change(new: float, old: float | None) -> float:
@@ -199,14 +198,7 @@ def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_d
     if compliance is None:
         return None
     channel = _channel(wall, gap)
-    jac_fn = getattr(fluid, "pressure_jacobian", None) or getattr(
-        fluid, "approximate_pressure_jacobian", None)
-    if jac_fn is not None:
-        p_h = jac_fn(channel, pressure_drop_Pa, outlet_pressure_Pa)
-    else:
-        from ..fluid.bernoulli import finite_difference_jacobian
-
-        p_h = finite_difference_jacobian(fluid, channel, pressure_drop_Pa, outlet_pressure_Pa)
+    p_h, _ = pressure_jacobian(fluid, channel, pressure_drop_Pa, outlet_pressure_Pa)
     cp = compliance @ p_h  # dense @ sparse (Bernoulli) or dense @ dense
     return np.asarray(-np.asarray(cp) - np.eye(gap.size))
 

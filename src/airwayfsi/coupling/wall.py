@@ -42,8 +42,11 @@ class Wall(Protocol):
     width_m: float
     inlet_height_m: float
 
-    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
-        """Gap reduction ``d`` (m), shape (n,), for the wall pressure (Pa), shape (n,)."""
+    def displacement(self, pressure_Pa: FloatArray,
+                     shear_Pa: FloatArray | None = None) -> FloatArray:
+        """Gap reduction ``d`` (m), shape (n,), for the wall pressure (Pa), shape (n,), and the
+        wall shear stress (Pa) where the wall applies it (``applies_shear``); walls that do
+        not apply shear ignore it."""
         ...
 
 
@@ -70,8 +73,11 @@ class WinklerWall:
     inlet_height_m: float
     reference_pressure_Pa: float = 0.0
 
-    def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
-        """``−(p − p_ref)/k`` (m)."""
+    applies_shear = False
+
+    def displacement(self, pressure_Pa: FloatArray,
+                     shear_Pa: FloatArray | None = None) -> FloatArray:
+        """``−(p − p_ref)/k`` (m); springs carry no shear."""
         return -(np.asarray(pressure_Pa) - self.reference_pressure_Pa) / self.stiffness_Pa_m
 
     @property
@@ -95,17 +101,7 @@ class LinearFEWallBase:
     operator: str
     solves: int
     _compliance: FloatArray | None
-
-    def use_compliance(self, expected_solves: int | None = None) -> bool:
-        """Build the compliance matrix now if allowed and worth it; True if it is in use.
-
-        With ``operator="auto"`` it is built when ``expected_solves`` exceeds the number of grid
-        nodes (one solve per node builds it); ``"compliance"`` always has it, ``"direct"`` never.
-        """
-        if self._compliance is None and self.operator == "auto" and (
-                expected_solves is None or expected_solves > self.x_m.size):
-            self._compliance = self.compliance_matrix()
-        return self._compliance is not None
+    _operator_key: str | None = None
 
     @property
     def compliance(self) -> FloatArray | None:
@@ -124,7 +120,11 @@ class LinearFEWallBase:
 
         The stiffness matrix (so mesh, material and element), the constrained dofs, the load
         operator (wetted boundary, fluid grid) and the displacement sampling (grid, slopes).
+        Computed once per wall (those operators do not change after construction).
         """
+        cached = getattr(self, "_operator_key", None)
+        if cached is not None:
+            return str(cached)
         h = hashlib.sha256(self._key_tag)
         k = self.solid.stiffness.tocsr()
         arrays = [k.data, k.indices, k.indptr, self.solid.dirichlet_dofs]
@@ -133,7 +133,8 @@ class LinearFEWallBase:
         for a in arrays:
             h.update(np.ascontiguousarray(a).tobytes())
             h.update(str(np.asarray(a).dtype).encode())
-        return h.hexdigest()
+        self._operator_key = h.hexdigest()
+        return self._operator_key
 
     def compliance_matrix(self) -> FloatArray:
         """Dense ``C`` (m/Pa), shape (n, n): ``d = C p``; one factorised solve per column."""
@@ -166,8 +167,8 @@ class FEWall(LinearFEWallBase):
         traction (viscous fluid models only; its compliance is built on first use).
     operator : "auto", "compliance" or "direct"
         ``"compliance"`` builds the dense compliance matrix at once; ``"direct"`` solves the sparse
-        system at every call; ``"auto"`` solves directly until :meth:`use_compliance` is called
-        (a sweep does, when it expects more solves than there are grid nodes).
+        system at every call; ``"auto"`` solves directly until the compliance matrix is built
+        or set (a case's sweep does, when it expects more solves than there are grid nodes).
     """
 
     def __init__(

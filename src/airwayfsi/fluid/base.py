@@ -9,7 +9,7 @@ parameters; ``solve`` is pure (arrays in, a :class:`FluidSolution` out).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -143,3 +143,47 @@ class FluidModel(Protocol):
     ) -> FluidSolution:
         """Wall pressure and flow rate for the imposed ``Δp = p0 − ps`` (Pa)."""
         ...
+
+
+def finite_difference_jacobian(
+    model: FluidModel, channel: Channel, pressure_drop_Pa: float,
+    outlet_pressure_Pa: float = 0.0, relative_step: float = 1e-7,
+) -> FloatArray:
+    """``∂p_i/∂h_j`` (Pa/m) by central differences, one pair of fluid solves per station."""
+    h = channel.h_m
+    n = h.size
+    jac = np.empty((n, n))
+    for j in range(n):
+        dh = relative_step * h[j]
+        hp, hm = h.copy(), h.copy()
+        hp[j] += dh
+        hm[j] -= dh
+        pp = model.solve(Channel(channel.x_m, hp, channel.width_m, channel.inlet_height_m),
+                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        pm = model.solve(Channel(channel.x_m, hm, channel.width_m, channel.inlet_height_m),
+                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        jac[:, j] = (pp - pm) / (2 * dh)
+    return jac
+
+
+def pressure_jacobian(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
+                      outlet_pressure_Pa: float = 0.0) -> tuple[Any, bool]:
+    """The best available ``∂p/∂h`` (Pa/m), shape (n, n), and whether it is exact.
+
+    The matrix is returned as the model gives it: dense, or sparse (Bernoulli's is a diagonal
+    plus one column, which keeps ``C @ ∂p/∂h`` cheap).
+
+    The model's ``pressure_jacobian`` (exact) when it has one, else its
+    ``approximate_pressure_jacobian`` (a cheap stand-in, e.g. Bernoulli's for RNS/P), else
+    central differences (exact to the step, two solves per station).
+    """
+    exact = getattr(fluid, "pressure_jacobian", None)
+    approx = getattr(fluid, "approximate_pressure_jacobian", None)
+    fn = exact or approx
+    if fn is None:
+        jac: Any = finite_difference_jacobian(fluid, channel, pressure_drop_Pa,
+                                              outlet_pressure_Pa)
+    else:
+        jac = fn(channel, pressure_drop_Pa, outlet_pressure_Pa)
+    return jac, exact is not None or approx is None
+

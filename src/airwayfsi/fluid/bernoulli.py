@@ -28,21 +28,11 @@ The integral ``I`` is computed with the trapezoidal rule on the stations (second
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 import scipy.sparse as sp
 
-from .base import Channel, FloatArray, FluidSolution
-
-
-class FluidModelLike(Protocol):
-    """Anything with the fluid model's ``solve`` (for finite-difference Jacobians)."""
-
-    def solve(self, channel: Channel, pressure_drop_Pa: float,
-              outlet_pressure_Pa: float = 0.0) -> FluidSolution:
-        """Wall pressure and flow rate."""
-        ...
+from .base import Channel, FloatArray, FluidSolution, finite_difference_jacobian
 
 
 @dataclass(frozen=True)
@@ -226,23 +216,3 @@ class Bernoulli:
                                                                            att]))),
                              shape=(n, n))
 
-
-def finite_difference_jacobian(
-    model: FluidModelLike, channel: Channel, pressure_drop_Pa: float,
-    outlet_pressure_Pa: float = 0.0, relative_step: float = 1e-7,
-) -> FloatArray:
-    """``∂p_i/∂h_j`` (Pa/m) by central differences, one pair of fluid solves per station."""
-    h = channel.h_m
-    n = h.size
-    jac = np.empty((n, n))
-    for j in range(n):
-        dh = relative_step * h[j]
-        hp, hm = h.copy(), h.copy()
-        hp[j] += dh
-        hm[j] -= dh
-        pp = model.solve(Channel(channel.x_m, hp, channel.width_m, channel.inlet_height_m),
-                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
-        pm = model.solve(Channel(channel.x_m, hm, channel.width_m, channel.inlet_height_m),
-                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
-        jac[:, j] = (pp - pm) / (2 * dh)
-    return jac

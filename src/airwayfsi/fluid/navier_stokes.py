@@ -139,6 +139,7 @@ from ._checks import nonnegative_float as _nonnegative_float
 from ._checks import positive_float as _positive_float
 from ._checks import readonly as _readonly
 from ._checks import zero_crossings as _zero_crossings
+from ._scales import ChannelFlowScales
 
 FloatArray = NDArray[np.float64]
 
@@ -218,7 +219,7 @@ class _RootFound(Exception):
 # Result
 # ----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class NavierStokesResult:
+class NavierStokesResult(ChannelFlowScales):
     """Steady Navier–Stokes solution in a rigid channel (SI units).
 
     Attributes
@@ -298,26 +299,6 @@ class NavierStokesResult:
     _evaluator: Any = field(repr=False, compare=False)
 
     # --- scales -------------------------------------------------------------------------
-    @property
-    def reference_gap_m(self) -> float:
-        """First-station gap ``h0 = F2(x0) − F1(x0)`` (m)."""
-        return float(self.y_upper_m[0] - self.y_lower_m[0])
-
-    @property
-    def bulk_velocity_m_s(self) -> float:
-        """Inlet bulk velocity ``U0 = q/h0`` (m/s)."""
-        return self.flow_rate_m3_s / self.width_m / self.reference_gap_m
-
-    @property
-    def pressure_scale_Pa(self) -> float:
-        """Pressure scale ``ρ U0²`` (Pa)."""
-        return self.density_kg_m3 * self.bulk_velocity_m_s**2
-
-    @property
-    def shear_scale_Pa(self) -> float:
-        """Wall-shear scale ``μ U0/h0`` (Pa)."""
-        return self.viscosity_Pa_s * self.bulk_velocity_m_s / self.reference_gap_m
-
     @property
     def pressure_drop_Pa(self) -> float:
         """``p(x0) − p(x_end)`` from the mean wall pressure (Pa)."""

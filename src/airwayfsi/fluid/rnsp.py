@@ -99,6 +99,7 @@ from ._checks import channel_walls as _geometry
 from ._checks import positive_float as _positive_float
 from ._checks import readonly as _readonly
 from ._checks import zero_crossings as _zero_crossings
+from ._scales import ChannelFlowScales
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -172,7 +173,7 @@ class RNSPBracketError(RuntimeError):
 
 
 @dataclass(frozen=True)
-class RNSPResult:
+class RNSPResult(ChannelFlowScales):
     """Steady RNS/P solution on a channel (SI units; scaled fields as properties).
 
     Attributes
@@ -241,26 +242,6 @@ class RNSPResult:
     xi: FloatArray = field(repr=False)
 
     # --- scales -------------------------------------------------------------------------
-    @property
-    def reference_gap_m(self) -> float:
-        """Inlet gap ``h0 = F2(x0) − F1(x0)`` (m), the length scale of y."""
-        return float(self.y_upper_m[0] - self.y_lower_m[0])
-
-    @property
-    def bulk_velocity_m_s(self) -> float:
-        """Inlet bulk velocity ``U0 = q/h0`` (m/s), the velocity scale."""
-        return self.flow_rate_m3_s / self.width_m / self.reference_gap_m
-
-    @property
-    def pressure_scale_Pa(self) -> float:
-        """Pressure scale ``ρ U0²`` (Pa)."""
-        return self.density_kg_m3 * self.bulk_velocity_m_s**2
-
-    @property
-    def shear_scale_Pa(self) -> float:
-        """Wall-shear scale ``μ U0/h0`` (Pa)."""
-        return self.viscosity_Pa_s * self.bulk_velocity_m_s / self.reference_gap_m
-
     @property
     def x_scale_m(self) -> float:
         """Streamwise length scale ``h0 Re`` (m)."""

@@ -105,7 +105,7 @@ def constriction_figure(result: SweepResult) -> Figure:
     return fig
 
 
-def flow_rate_figure(result: SweepResult) -> Figure:
+def flow_rate_figure(result: SweepResult, title: str = "Flow rate vs pressure drop") -> Figure:
     """Flow rate vs Δp, rigid (dashed) and deformable (solid) walls (the paper's figure 9)."""
     dp = result.column("pressure_drop_Pa")
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
@@ -113,7 +113,7 @@ def flow_rate_figure(result: SweepResult) -> Figure:
     ax.plot(dp, result.column("flow_rate_m3_s") * 1e3, "b-", label="deformable")
     ax.set_xlabel("Δp (Pa)")
     ax.set_ylabel("φ (L/s)")
-    ax.set_title("Flow rate vs pressure drop")
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
     return fig

@@ -158,39 +158,6 @@ def _cylinder_figure(run: _Run, deformed: bool, magnification: float) -> Any:
     return fig
 
 
-def _fig8(runs: dict[str, _Run]) -> Any:
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    colours = {"Bernoulli": "b", "RNS/P": "m"}
-    for label, run in runs.items():
-        ax.plot(run.sweep.column("pressure_drop_Pa"), run.sweep.column(
-            "constriction_height_ratio"), "-o", ms=3, color=colours.get(label, "k"), label=label)
-    ax.set_xlabel("Δp (Pa)")
-    ax.set_ylabel("h_c / h_c,rest")
-    ax.set_title("Normalised constriction height (in-vitro; paper fig. 8)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    return fig
-
-
-def _fig9(run: _Run, title: str) -> Any:
-    import matplotlib.pyplot as plt
-
-    s = run.sweep
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    ax.plot(s.column("pressure_drop_Pa"), s.column("flow_rate_rigid_m3_s") * 1e3, "k--",
-            label="rigid")
-    ax.plot(s.column("pressure_drop_Pa"), s.column("flow_rate_m3_s") * 1e3, "b-",
-            label="deformable")
-    ax.set_xlabel("Δp (Pa)")
-    ax.set_ylabel("φ (L/s)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend()
-    return fig
-
-
 def _curve_csv(run: _Run, path: Path) -> None:
     from .io import curve_columns
 
@@ -392,6 +359,8 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
     claims = _claims(runs)
     numbers = _numbers(runs, sens)
     say("writing the report")
+    from . import plotting
+
     with atomic_directory(out) as tmp:
         figs: list[tuple[str, str]] = []
         bern = runs["in-vitro, Bernoulli"]
@@ -405,11 +374,13 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
         figs += [("fig6_invitro_rest.png", "In-vitro cylinder at rest (paper fig. 6)"),
                  ("fig7_invitro_deformed.png", f"Deformed at Table 1 (fig. 7), displacement "
                   f"× {mag:g}")]
-        invitro = {k.split(", ")[1]: v for k, v in runs.items() if k.startswith("in-vitro")}
-        _png(_fig8(invitro), tmp / "fig8_constriction_height.png")
+        rnsp = runs.get("in-vitro, RNS/P")
+        _png(plotting.constriction_comparison_figure(bern.sweep, rnsp.sweep) if rnsp
+             else plotting.constriction_figure(bern.sweep), tmp / "fig8_constriction_height.png")
         figs.append(("fig8_constriction_height.png", "Normalised constriction height vs Δp "
                      "(paper fig. 8)"))
-        _png(_fig9(bern, "In-vitro flow rate (paper fig. 9)"), tmp / "fig9_flow_rate.png")
+        _png(plotting.flow_rate_figure(bern.sweep, "In-vitro flow rate (paper fig. 9)"),
+             tmp / "fig9_flow_rate.png")
         figs.append(("fig9_flow_rate.png", "Flow rate vs Δp, rigid (dashed) and deformable "
                      "(solid) walls (paper fig. 9)"))
         for label, run in runs.items():
@@ -420,7 +391,8 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
                 "h_m": run.table1.gap_m, "p_Pa": run.table1.fluid.pressure_Pa})
         if "soft palate, Bernoulli" in runs:
             pal = runs["soft palate, Bernoulli"]
-            _png(_fig9(pal, "Soft palate flow rate"), tmp / "palate_flow_rate.png")
+            _png(plotting.flow_rate_figure(pal.sweep, "Soft palate flow rate"),
+                 tmp / "palate_flow_rate.png")
             figs.append(("palate_flow_rate.png", "Soft palate: flow rate vs Δp"))
             sub = tmp / "palate_table1"
             sub.mkdir()

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fluid.base import FloatArray
+from ._types import FloatArray
 
 
 def default_cache_dir() -> Path:

@@ -27,6 +27,7 @@ from .config import (
     load_config,
     with_overrides,
 )
+from .errors import InputError
 
 if TYPE_CHECKING:
     from .cases import Case
@@ -73,7 +74,7 @@ def _build(cfg: Config) -> Case:
 
     try:
         return build_case(cfg)
-    except ConfigError as err:
+    except InputError as err:
         _fail(str(err))
         raise
 

@@ -15,6 +15,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .errors import ConfigError
+
+__all__ = ["Config", "ConfigError", "config_from_dict", "example_toml", "load_config",
+           "with_overrides"]
+
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
@@ -259,10 +264,6 @@ class Config(_Section):
         if self.case == "palate" and self.fluid.apply_wall_shear:
             raise ValueError("fluid.apply_wall_shear is implemented for case = 'invitro' only")
         return self
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot be used; the message names the field and the allowed range."""
 
 
 def _format(err: ValidationError, source: str) -> str:

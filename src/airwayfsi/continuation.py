@@ -28,6 +28,7 @@ from typing import Protocol
 import numpy as np
 
 from .coupling.wall import Wall
+from .errors import ContinuationError
 from .fluid.base import (
     Channel,
     FloatArray,
@@ -145,10 +146,6 @@ class SofteningWinklerProblem:
     def flow_rate(self, d: FloatArray, dp: float) -> float:
         """Flow rate (m³/s)."""
         return self.fluid.solve(self._channel(d), dp, self.outlet_pressure_Pa).flow_rate_m3_s
-
-
-class ContinuationError(RuntimeError):
-    """A corrector that did not converge (caught inside :func:`trace_branch`)."""
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ import numpy as np
 from ._version import __version__
 from .config import Config
 from .coupling import CoupledSolution
+from .errors import ProfileError
 from .fluid.base import FluidSolution
 from .fluid.rnsp import RNSPResult
 from .solid import LinearElasticSolid, SolidState
@@ -279,10 +280,6 @@ def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
     return Path(out)
 
 
-class ProfileError(ValueError):
-    """A channel profile table that cannot be used (the message names the row and column)."""
-
-
 @dataclass(frozen=True)
 class ChannelProfile:
     """A channel table: stations, gap and, for a two-wall table, both walls (m).
@@ -377,11 +374,3 @@ def read_channel_profile(path: str | Path) -> ChannelProfile:
         return ChannelProfile(x_arr, h_arr)
     return ChannelProfile(x_arr, h_arr, np.asarray(lower), np.asarray(upper))
 
-
-def read_profile(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a channel profile CSV (see :func:`read_channel_profile`); returns ``(x_m, h_m)``.
-
-    A two-wall table ``x_m,y_lower_m,y_upper_m`` gives its gap ``h = y_upper − y_lower``.
-    """
-    prof = read_channel_profile(path)
-    return prof.x_m, prof.h_m

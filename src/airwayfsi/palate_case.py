@@ -31,11 +31,11 @@ from typing import Any
 
 import numpy as np
 
+from ._types import FloatArray
 from .cases import Case, make_cache, make_fluid, prepare
 from .config import Config, ConfigError
 from .coupling import CoupledSolution
 from .coupling.curved_wall import BoundaryChain, CurvedWall
-from .fluid.base import FloatArray
 from .geometry.channel import (
     check_no_crossing,
     curved_channel,

@@ -17,7 +17,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .config import Config, ConfigError, with_overrides
+from .config import Config, with_overrides
+from .errors import InputError
 
 RESULT_KEYS = ("constriction_height_m", "constriction_height_rest_m",
                "constriction_height_ratio", "flow_rate_m3_s", "flow_rate_rigid_m3_s",
@@ -80,7 +81,7 @@ def run_point(config_data: dict[str, Any], parameters: dict[str, Any], index: in
     try:
         cfg = with_overrides(config_from_dict(config_data), parameters)
         sol = build_case(cfg).solve()
-    except ConfigError as err:
+    except InputError as err:
         return StudyPoint(index, parameters, "invalid", str(err), empty)
     except CouplingError as err:
         return StudyPoint(index, parameters, err.outcome, str(err), empty)

@@ -1,14 +1,7 @@
 """Quasi-static fluid–structure coupling: walls, relaxation strategies and the fixed-point loop."""
 
-from .iteration import (
-    ClosureError,
-    ConvergenceError,
-    CoupledSolution,
-    CouplingError,
-    CouplingSettings,
-    FluidModelError,
-    solve_coupled,
-)
+from ..errors import ClosureError, ConvergenceError, CouplingError, FluidModelError
+from .iteration import CoupledSolution, CouplingSettings, solve_coupled
 from .relaxation import AitkenRelaxation, ConstantRelaxation, Relaxation, make_relaxation
 from .wall import FEWall, Wall, WinklerWall
 

@@ -33,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 import skfem
 
-from ..fluid.base import FloatArray
+from .._types import FloatArray
 from ..geometry.channel import CurvedChannel, curved_channel
 from ..solid import LinearElasticSolid, SolidState
 from ..solid.elasticity import FACET_INTORDER, hat_weights

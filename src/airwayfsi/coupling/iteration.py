@@ -25,45 +25,14 @@ from functools import partial
 
 import numpy as np
 
+from ..errors import (
+    ClosureError,
+    ConvergenceError,
+    FluidModelError,
+)
 from ..fluid.base import Channel, FloatArray, FluidModel, FluidSolution, pressure_jacobian
 from .relaxation import AitkenRelaxation, Relaxation
 from .wall import Wall
-
-
-class CouplingError(RuntimeError):
-    """A coupled solve that did not produce a steady state."""
-
-    outcome = "failed"
-
-    def __init__(self, message: str, pressure_drop_Pa: float, iterations: int,
-                 residuals: list[float]) -> None:
-        super().__init__(message)
-        self.pressure_drop_Pa = pressure_drop_Pa
-        self.iterations = iterations
-        self.residuals = list(residuals)
-
-
-class ConvergenceError(CouplingError):
-    """The fixed-point iteration did not reach its tolerance in the allowed iterations."""
-
-    outcome = "not-converged"
-
-
-class FluidModelError(CouplingError):
-    """The fluid model failed on an iterate (e.g. a marching model that did not converge)."""
-
-    outcome = "fluid-failed"
-
-
-class ClosureError(CouplingError):
-    """The wall reached the opposite wall (complete closure: apnea, not modelled yet)."""
-
-    outcome = "closure"
-
-    def __init__(self, message: str, pressure_drop_Pa: float, iterations: int,
-                 residuals: list[float], x_m: float) -> None:
-        super().__init__(message, pressure_drop_Pa, iterations, residuals)
-        self.x_m = x_m
 
 
 def _jacobian_at(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,

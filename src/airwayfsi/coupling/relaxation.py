@@ -23,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ..fluid.base import FloatArray
+from .._types import FloatArray
 
 
 class Relaxation(Protocol):

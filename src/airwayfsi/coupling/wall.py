@@ -30,7 +30,7 @@ from typing import Literal, Protocol
 import numpy as np
 import scipy.sparse as sp
 
-from ..fluid.base import FloatArray
+from .._types import FloatArray
 from ..solid import LinearElasticSolid, SolidState
 
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import FloatArray
+from .._types import FloatArray
 
 
 def positive_float(name: str, value: float) -> float:

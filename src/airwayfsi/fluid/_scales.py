@@ -6,7 +6,7 @@ not fields of the dataclasses that inherit it.
 
 from __future__ import annotations
 
-from .base import FloatArray
+from .._types import FloatArray
 
 
 class ChannelFlowScales:

@@ -133,6 +133,7 @@ from skfem import (
 )
 from skfem.helpers import ddot, div, dot, grad, mul
 
+from ..errors import FluidSolveError
 from ._checks import channel_walls as _geometry
 from ._checks import int_in as _int_in
 from ._checks import nonnegative_float as _nonnegative_float
@@ -169,7 +170,7 @@ __all__ = [
 ]
 
 
-class NavierStokesConvergenceError(RuntimeError):
+class NavierStokesConvergenceError(FluidSolveError):
     """Newton's method failed at a step of the Reynolds-number continuation.
 
     Attributes
@@ -207,7 +208,7 @@ class NavierStokesConvergenceError(RuntimeError):
         )
 
 
-class NavierStokesBracketError(RuntimeError):
+class NavierStokesBracketError(FluidSolveError):
     """No flow rate bracketing the requested pressure drop was found."""
 
 
@@ -679,9 +680,8 @@ def _continuation(
 
 
 # ----------------------------------------------------------------------------------------
-# Validation helpers
+# Reynolds-number steps
 # ----------------------------------------------------------------------------------------
-
 def _reynolds_steps(re: float, steps: Sequence[float] | None) -> list[float]:
     if steps is None:
         return [float(r) for r in np.arange(100.0, re - 1e-9 * re, 100.0)]

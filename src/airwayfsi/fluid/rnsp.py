@@ -95,6 +95,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dgbsv as _dgbsv
 
+from ..errors import FluidSolveError
 from ._checks import channel_walls as _geometry
 from ._checks import positive_float as _positive_float
 from ._checks import readonly as _readonly
@@ -130,7 +131,7 @@ __all__ = [
 ]
 
 
-class RNSPConvergenceError(RuntimeError):
+class RNSPConvergenceError(FluidSolveError):
     """Newton's method did not converge at one marching station.
 
     Attributes
@@ -168,7 +169,7 @@ class RNSPConvergenceError(RuntimeError):
         )
 
 
-class RNSPBracketError(RuntimeError):
+class RNSPBracketError(FluidSolveError):
     """No flow rate bracketing the requested pressure drop was found."""
 
 
@@ -492,11 +493,6 @@ def _march_numpy(
         g_out[i] = g
         it_out[i] = it
     return u_out, g_out, it_out, (0, -1, 0.0, 0.0, 0)
-
-
-# ----------------------------------------------------------------------------------------
-# Validation helpers
-# ----------------------------------------------------------------------------------------
 
 
 # ----------------------------------------------------------------------------------------

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fluid.base import FloatArray
+from .._types import FloatArray
 from .contour import GeometryError, points_in_polygon, segment_intersections
 
 

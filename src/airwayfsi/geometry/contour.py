@@ -45,8 +45,8 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..config import ConfigError
-from ..fluid.base import FloatArray
+from .._types import FloatArray
+from ..errors import GeometryError
 
 LABELS = ("attached", "airway", "other")
 MIN_EXTENT_MM = 1.0
@@ -56,10 +56,6 @@ MIN_VERTICES = 4
 
 _MEANING = {"attached": "the root, fixed to the hard palate",
             "airway": "the surface facing the airway", "other": "the remaining faces"}
-
-
-class GeometryError(ConfigError):
-    """A contour, polyline or mask that cannot be used (the message says why and where)."""
 
 
 # --------------------------------------------------------------------------- polygons

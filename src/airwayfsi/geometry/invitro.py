@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fluid.base import FloatArray
+from .._types import FloatArray
 
 
 @dataclass(frozen=True)

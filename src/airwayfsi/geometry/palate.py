@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fluid.base import FloatArray
+from .._types import FloatArray
 from .channel import CurvedChannel
 from .contour import LabelledContour, validate_contour, write_contour_csv, write_polyline_csv
 

@@ -1,0 +1,113 @@
+"""One exception hierarchy for the package, each class with the exit status the CLI gives it.
+
+::
+
+    AirwayFSIError                     exit 1   anything airwayfsi raises on purpose
+    ├── InputError (ValueError)        exit 2   input that cannot be used; the message names
+    │   ├── ConfigError                         the field (or file, line, column) and the
+    │   ├── GeometryError                       allowed range; nothing has been written
+    │   └── ProfileError
+    └── SolveError (RuntimeError)      exit 3   a solver that did not produce an answer; the
+        ├── CouplingError                       message says what, where and by how much
+        │   ├── ConvergenceError
+        │   ├── FluidModelError
+        │   └── ClosureError
+        ├── FluidSolveError
+        │   ├── RNSPConvergenceError, RNSPBracketError          (fluid.rnsp)
+        │   └── NavierStokesConvergenceError, NavierStokesBracketError (fluid.navier_stokes)
+        └── ContinuationError
+
+The input errors are also ``ValueError`` and the solve errors ``RuntimeError``, so code that
+catches the built-in kinds keeps working. Modules lower in the package raise these; only the
+command line turns them into exit statuses.
+"""
+
+from __future__ import annotations
+
+
+class AirwayFSIError(Exception):
+    """Base of every error airwayfsi raises on purpose."""
+
+    exit_code = 1
+
+
+class InputError(AirwayFSIError, ValueError):
+    """Input that cannot be used: a configuration, a geometry file, a table, an option."""
+
+    exit_code = 2
+
+
+class ConfigError(InputError):
+    """A configuration that cannot be used; the message names the field and the allowed range."""
+
+
+class GeometryError(InputError):
+    """A contour, polyline, mask or channel that cannot be used (the message says why and
+    where)."""
+
+
+class ProfileError(InputError):
+    """A channel profile table that cannot be used (the message names the row and column)."""
+
+
+class SolveError(AirwayFSIError, RuntimeError):
+    """A solver that did not produce an answer (never a silently unconverged result)."""
+
+    exit_code = 3
+
+
+class FluidSolveError(SolveError):
+    """A fluid model that did not converge on a given channel."""
+
+
+class ContinuationError(SolveError):
+    """A continuation corrector that did not converge."""
+
+
+class CouplingError(SolveError):
+    """A coupled solve that did not produce a steady state.
+
+    Attributes
+    ----------
+    pressure_drop_Pa : float
+        The Δp (Pa) of the solve.
+    iterations : int
+        Coupling iterations spent.
+    residuals : list of float
+        Relative displacement residual of each iteration.
+    """
+
+    outcome = "failed"
+
+    def __init__(self, message: str, pressure_drop_Pa: float, iterations: int,
+                 residuals: list[float]) -> None:
+        super().__init__(message)
+        self.pressure_drop_Pa = pressure_drop_Pa
+        self.iterations = iterations
+        self.residuals = list(residuals)
+
+
+class ConvergenceError(CouplingError):
+    """The fixed-point iteration did not reach its tolerance in the allowed iterations."""
+
+    outcome = "not-converged"
+
+
+class FluidModelError(CouplingError):
+    """The fluid model failed on an iterate (e.g. a marching model that did not converge)."""
+
+    outcome = "fluid-failed"
+
+
+class ClosureError(CouplingError):
+    """The wall reached the opposite wall (complete closure: apnea, not modelled yet).
+
+    ``x_m`` is the station (m) where the gap closed.
+    """
+
+    outcome = "closure"
+
+    def __init__(self, message: str, pressure_drop_Pa: float, iterations: int,
+                 residuals: list[float], x_m: float) -> None:
+        super().__init__(message, pressure_drop_Pa, iterations, residuals)
+        self.x_m = x_m

@@ -16,8 +16,8 @@ from _timing import median_time
 
 import airwayfsi as af
 from airwayfsi.config import config_from_dict
+from airwayfsi.coupling import pressure_range
 from airwayfsi.fluid import RNSP, Channel
-from airwayfsi.study import pressure_range
 
 
 def main() -> None:

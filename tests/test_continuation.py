@@ -19,7 +19,7 @@ from scipy.optimize import minimize_scalar
 
 import airwayfsi as af
 from airwayfsi.config import config_from_dict
-from airwayfsi.continuation import LinearWallProblem, SofteningWinklerProblem, trace_branch
+from airwayfsi.coupling.continuation import LinearWallProblem, SofteningWinklerProblem, trace_branch
 from airwayfsi.fluid import Bernoulli
 
 sys.path.insert(0, str(Path(__file__).parent))

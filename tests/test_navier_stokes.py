@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from airwayfsi.constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
 from airwayfsi.fluid.navier_stokes import (
-    AIR_DENSITY_KG_M3,
-    AIR_VISCOSITY_PA_S,
     NavierStokesConvergenceError,
     NavierStokesResult,
     solve_navier_stokes,

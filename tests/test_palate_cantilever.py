@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from airwayfsi.coupling.curved_wall import CurvedWall
-from airwayfsi.geometry.contour import read_contour, smooth_and_resample
-from airwayfsi.geometry.contour_mesh import mesh_contour
+from airwayfsi.geometry.contour import smooth_and_resample
+from airwayfsi.geometry.mesh import mesh_contour
+from airwayfsi.io.inputs import read_contour
 from airwayfsi.solid import ElasticMaterial, LinearElasticSolid
 
 E, NU, P = 1.0e4, 0.3, 1.0

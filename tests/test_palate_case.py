@@ -11,12 +11,13 @@ import pytest
 from typer.testing import CliRunner
 
 import airwayfsi as af
+from airwayfsi.cases import PalateCase
 from airwayfsi.cli import app
 from airwayfsi.config import config_from_dict
 from airwayfsi.coupling.curved_wall import CurvedWall
-from airwayfsi.geometry.contour import points_in_polygon, write_contour_csv
 from airwayfsi.geometry.palate import default_pharynx, default_velum
-from airwayfsi.palate_case import PalateCase, local_thickness
+from airwayfsi.geometry.polygon import local_thickness, points_in_polygon
+from airwayfsi.io.inputs import write_contour_csv
 
 runner = CliRunner()
 

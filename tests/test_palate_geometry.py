@@ -7,20 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from airwayfsi.geometry.channel import (
-    check_no_crossing,
-    closest_points,
-    curved_channel,
-    place_opposite_wall,
-)
+from airwayfsi.errors import GeometryError
+from airwayfsi.geometry.channel import check_no_crossing, curved_channel, place_opposite_wall
 from airwayfsi.geometry.contour import (
-    GeometryError,
     contour_from_mask,
     marching_squares,
-    perimeter,
-    read_contour,
-    read_polyline,
-    signed_area,
     smooth_and_resample,
     validate_contour,
 )
@@ -32,6 +23,8 @@ from airwayfsi.geometry.palate import (
     default_pharynx,
     default_velum,
 )
+from airwayfsi.geometry.polygon import closest_points, perimeter, signed_area
+from airwayfsi.io.inputs import read_contour, read_polyline
 
 # --------------------------------------------------------------------------- masks
 

@@ -17,9 +17,8 @@ from numpy.typing import NDArray
 from scipy.integrate import cumulative_trapezoid
 from scipy.optimize import brentq
 
+from airwayfsi.constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
 from airwayfsi.fluid.rnsp import (
-    AIR_DENSITY_KG_M3,
-    AIR_VISCOSITY_PA_S,
     InletKind,
     RNSPBracketError,
     RNSPConvergenceError,
@@ -613,12 +612,12 @@ def test_pressure_drop_root_find_recovers_flow_rate(inlet: InletKind) -> None:
     assert r2.pressure_drop_Pa == pytest.approx(r.pressure_drop_Pa, rel=1e-10)
 
 
-def test_pressure_drop_without_bracket_raises() -> None:
+def test_pressure_drop_root_find_that_runs_out_of_marches_raises() -> None:
     xi, gap = gaussian_gap(0.3, 0.01, points_per_ell=20)
     x = xi * H0 * 1000.0
-    with pytest.raises(RNSPBracketError, match="no flow rate brackets"):
+    with pytest.raises(RNSPBracketError, match="did not reach"):
         solve_rnsp_pressure_drop(
-            x, (1.0 - gap) * H0, H0, 1e4, width_m=W, n_eta=20, max_expansions=1
+            x, (1.0 - gap) * H0, H0, 1e4, width_m=W, n_eta=20, max_evaluations=2
         )
 
 

@@ -23,8 +23,13 @@ from airwayfsi.cli import app
 from airwayfsi.config import config_from_dict, example_toml
 from airwayfsi.coupling import solve_coupled
 from airwayfsi.fluid import RNSP, Bernoulli, Channel, FluidModel
-from airwayfsi.fluid.rnsp import RNSPBracketError, RNSPConvergenceError, solve_rnsp
-from airwayfsi.fluid.rnsp_model import separation_points, wall_shear
+from airwayfsi.fluid.rnsp import (
+    RNSPBracketError,
+    RNSPConvergenceError,
+    separation_points,
+    solve_rnsp,
+    wall_shear,
+)
 
 COARSE_RNSP = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}, "fluid": {"model": "rnsp"}}
 runner = CliRunner()

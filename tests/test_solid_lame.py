@@ -45,7 +45,7 @@ import skfem
 from skfem.helpers import dot
 
 from airwayfsi.solid import ElasticMaterial, LinearElasticSolid, SolidState
-from airwayfsi.solid import elasticity as elasticity_module
+from airwayfsi.solid import linear as linear_module
 
 A_M, B_M = 5e-3, 10e-3  # inner and outer radius (m)
 E_PA = 1e4  # Young's modulus (Pa)
@@ -280,7 +280,7 @@ def test_factorisation_is_reused(monkeypatch: pytest.MonkeyPatch) -> None:
     def no_refactorisation(*args: object, **kwargs: object) -> None:
         raise AssertionError("solve() must not factorise again")
 
-    monkeypatch.setattr(elasticity_module, "splu", no_refactorisation)
+    monkeypatch.setattr(linear_module, "splu", no_refactorisation)
     monkeypatch.setattr(skfem.BilinearForm, "assemble", no_refactorisation)
     f1 = solid.pressure_load("inner", internal_pressure)
     f2 = solid.pressure_load("inner", lambda x, y: 40.0 * (1.0 + x / A_M))

@@ -1,4 +1,4 @@
-"""Unit tests of :mod:`airwayfsi.solid.elasticity`: materials, validation, patch tests."""
+"""Unit tests of :mod:`airwayfsi.solid.linear`: materials, validation, patch tests."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import skfem
 
 from airwayfsi.solid import ElasticMaterial, LinearElasticSolid, SolidState, lame_parameters
-from airwayfsi.solid.elasticity import hat_weights
+from airwayfsi.solid.linear import hat_weights
 
 E_PA = 1e4
 SIGMA_PA = 100.0  # uniaxial tension

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from airwayfsi.coupling import CouplingSettings, WinklerWall, make_relaxation
+from airwayfsi.coupling import CouplingSettings, WinklerWall, make_relaxation, sweep
 from airwayfsi.fluid import Bernoulli
-from airwayfsi.study import sweep
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_coupling_winkler import H_IN, C, W, rest_gap  # noqa: E402

@@ -1,5 +1,16 @@
 """airwayfsi: quasi-static airflow / soft-tissue interaction in the upper airway.
 
+The layers (each imports only the ones above it; ``docs/architecture.md``)::
+
+    errors, constants, _types        one exception hierarchy, constants, array types
+    config, cache                    the master parameter list; the operator cache
+    geometry | solid | fluid         physics: pure, independent of each other
+    coupling                         walls, strategies, the coupled loop, sweeps, continuation
+    plotting, io                     figures from results; files in and out
+    cases                            configuration → a meshed, assembled case
+    studies | reproduce              many cases; the paper's section 3 rebuilt
+    cli                              parse, call the API, print
+
 The public API::
 
     import airwayfsi as af
@@ -11,22 +22,31 @@ The public API::
 
 from ._version import __version__
 from .cases import Case, build_case
-from .config import Config, ConfigError, load_config
+from .config import Config, load_config
 from .coupling import (
-    ClosureError,
-    ConvergenceError,
     CoupledSolution,
-    CouplingError,
     CouplingSettings,
     FEWall,
+    SweepPoint,
+    SweepResult,
     WinklerWall,
     solve_coupled,
+    sweep,
 )
-from .fluid import Bernoulli, Channel, FluidSolution
-from .fluid.rnsp_model import RNSP
-from .study import SweepPoint, SweepResult, sweep
+from .errors import (
+    AirwayFSIError,
+    ClosureError,
+    ConfigError,
+    ConvergenceError,
+    CouplingError,
+    GeometryError,
+    InputError,
+    SolveError,
+)
+from .fluid import RNSP, Bernoulli, Channel, FluidModel, FluidSolution, NavierStokes
 
 __all__ = [
+    "AirwayFSIError",
     "Bernoulli",
     "Case",
     "Channel",
@@ -38,8 +58,13 @@ __all__ = [
     "CouplingError",
     "CouplingSettings",
     "FEWall",
+    "FluidModel",
     "FluidSolution",
+    "GeometryError",
+    "InputError",
+    "NavierStokes",
     "RNSP",
+    "SolveError",
     "SweepPoint",
     "SweepResult",
     "WinklerWall",

@@ -17,17 +17,16 @@ from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from . import __version__
+from ._version import __version__
 from .config import (
     Config,
-    ConfigError,
     FluidConfig,
     config_from_dict,
     example_toml,
     load_config,
     with_overrides,
 )
-from .errors import InputError
+from .errors import AirwayFSIError, InputError
 
 if TYPE_CHECKING:
     from .cases import Case
@@ -63,7 +62,7 @@ def _load(config: Path, sets: list[str] | None, extra: dict[str, Any] | None = N
         cfg = load_config(config)
         overrides = {**_parse_sets(sets), **(extra or {})}
         return with_overrides(cfg, overrides) if overrides else cfg
-    except ConfigError as err:
+    except InputError as err:
         _fail(str(err))
         raise  # unreachable
 
@@ -97,7 +96,7 @@ def run(
     dp: Annotated[float | None, typer.Option("--dp", help="Pressure drop Δp (Pa).")] = None,
 ) -> None:
     """One coupled steady state: summary.json, profile.csv, solid.vtu and figures in OUT."""
-    from .coupling import CouplingError
+    from .errors import CouplingError
     from .io import write_run
 
     cfg = _load(config, set_, {"fluid.pressure_drop_Pa": dp} if dp is not None else None)
@@ -116,7 +115,7 @@ def run(
         "timing_s": {**case.setup_seconds, "coupled_solve": t_solve},
         "mesh": {"vertices": int(case.mesh.nvertices), "elements": int(case.mesh.nelements),
                  "dofs": int(case.solid.ndofs)}, **report},
-        extra_files=lambda d: case.write_outputs(d, sol, state))
+        files=case.files(sol, state))
     _warn(report)
     console.print(
         f"Δp = {sol.pressure_drop_Pa:g} Pa: converged in {sol.iterations} iterations; "
@@ -141,8 +140,8 @@ def sweep(
     = 0,
 ) -> None:
     """The case over a range of Δp (the config's study section), rigid and deformable walls."""
+    from .coupling import pressure_range
     from .io import write_sweep
-    from .study import pressure_range
 
     extra: dict[str, Any] = {}
     if dp_min is not None:
@@ -170,38 +169,16 @@ def sweep(
         result = case.sweep(dps, progress=tick)
     t_sweep = time.perf_counter() - t0
     report = case.sweep_report(result)
-    branch_files: list[Any] = []
-    converged = [p for p in result.points if p.solution is not None]
+    converged = [p.solution for p in result.points if p.solution is not None]
+    branch = None
     if continuation > 0 and converged:
-        from .io import write_csv
-
         with console.status("pseudo-arclength continuation"):
-            last = converged[-1].solution
-            assert last is not None
-            branch = case.trace(last, steps=continuation)
-        q_max, dp_q_max = branch.max_flow_rate
-        report["continuation"] = {
-            "points": len(branch.points), "stop_reason": branch.stop_reason,
-            "folds": [{"pressure_drop_Pa": f.pressure_drop_Pa,
-                       "constriction_height_m": f.constriction_height_m,
-                       "flow_rate_m3_s": f.flow_rate_m3_s} for f in branch.folds],
-            "max_flow_rate_m3_s": q_max, "pressure_drop_at_max_flow_Pa": dp_q_max}
-        branch_files.append(lambda d: write_csv(d / "branch.csv", {
-            "pressure_drop_Pa": branch.column("pressure_drop_Pa"),
-            "flow_rate_m3_s": branch.column("flow_rate_m3_s"),
-            "constriction_height_m": branch.column("constriction_height_m"),
-            "dpressure_ds": [p.tangent_dp for p in branch.points]}))
+            branch = case.trace(converged[-1], steps=continuation)
         for f in branch.folds:
             console.print(f"fold at Δp = {f.pressure_drop_Pa:.6g} Pa (h_c = "
                           f"{f.constriction_height_m:.6g} m)", highlight=False)
-
-    def extra_files(d: Path) -> None:
-        case.write_sweep_outputs(d, result)
-        for write in branch_files:
-            write(d)
-
     write_sweep(out, result, cfg, {"timing_s": {**case.setup_seconds, "sweep": t_sweep}, **report},
-                extra_files=extra_files)
+                files=case.sweep_files(result), branch=branch)
     _warn(report)
     ok = sum(p.converged for p in result.points)
     console.print(f"{ok}/{len(result.points)} points converged in {t_sweep:.2f} s", highlight=False)
@@ -219,24 +196,14 @@ def _check_width(width: float) -> None:
 
 def _read_profile(profile: Path) -> Any:
     """The channel table, or exit 2 naming the line and column."""
-    from .io import ProfileError, read_channel_profile
+    from .errors import ProfileError
+    from .io import read_channel_profile
 
     try:
         return read_channel_profile(profile)
     except ProfileError as err:
         _fail(str(err))
         raise
-
-
-def _bernoulli_at_flow_rate(model: Any, channel: Any, flow_rate: float, ps: float) -> Any:
-    """Bernoulli's solution at an imposed flow rate: its Δp(φ) = aφ² + bφ is exact, so two
-    probe solves give a and b (the separation geometry does not depend on Δp)."""
-    phi1 = model.solve(channel, 1.0, ps).flow_rate_m3_s
-    phi2 = model.solve(channel, 4.0, ps).flow_rate_m3_s
-    det = phi1 * phi1 * phi2 - phi2 * phi2 * phi1
-    a = (phi2 - 4.0 * phi1) / det
-    b = (4.0 * phi1 * phi1 - phi2 * phi2) / det
-    return model.solve(channel, a * flow_rate**2 + b * flow_rate, ps)
 
 
 @app.command()
@@ -276,143 +243,97 @@ def fluid(
 
     Give the pressure drop (--dp, default 600 Pa) or the flow rate (--flow-rate), not both.
     """
-    from .fluid import RNSP, Bernoulli, Channel
-    from .fluid.rnsp import RNSPBracketError, RNSPConvergenceError, RNSPResult
+    from .cases import make_fluid
+    from .fluid import RNSP, Channel, FluidModel, NavierStokes
+    from .fluid.rnsp import RNSPResult
     from .io import write_fluid
 
     if dp is not None and flow_rate is not None:
         _fail("invalid options: give either --dp or --flow-rate, not both")
     if flow_rate is not None and not (math.isfinite(flow_rate) and flow_rate > 0):
         _fail(f"invalid option: --flow-rate must be a finite number > 0 (m³/s), got {flow_rate!r}")
+    _check_width(width)
+    fm: FluidModel
+    extra: dict[str, Any] = {"width_m": width}
+    if model == "navier-stokes":
+        for name, value in (("--rho", rho), ("--mu", mu)):
+            if not (math.isfinite(value) and value > 0):
+                _fail(f"invalid option: {name} must be a finite number > 0, got {value!r}")
+        if dp is not None and not (math.isfinite(dp) and dp > 0):
+            _fail(f"invalid option: --dp must be > 0 (Pa) for navier-stokes, got {dp!r}")
+        fm = NavierStokes(density_kg_m3=rho, viscosity_Pa_s=mu)
+        extra.update(density_kg_m3=rho, viscosity_Pa_s=mu)
+        status = "solving the Navier–Stokes reference (Reynolds continuation)"
+    else:
+        fc = _fluid_config(model, dp, c, rho, mu, viscous_loss, outlet_pressure, start_ratio,
+                           downstream, inlet, n_eta, eta_clustering, n_x, backend)
+        fm = make_fluid(fc)
+        extra["fluid"] = fc.model_dump()
+        status = f"solving the {model} model"
+    prof = _read_profile(profile)
+    channel = Channel.from_profile(prof.x_m, prof.h_m, width, lower_wall_m=prof.y_lower_m)
+    if model != "navier-stokes":
+        extra["inlet_area_m2"] = channel.inlet_area_m2
+    pressure_drop = 600.0 if dp is None else dp
+    march: RNSPResult | None = None
+    try:
+        with console.status(status):
+            if isinstance(fm, RNSP):  # keeps the march, for the velocity profiles
+                sol, march = (fm.solve_flow_rate_detailed(channel, flow_rate, outlet_pressure)
+                              if flow_rate is not None
+                              else fm.solve_detailed(channel, pressure_drop, outlet_pressure))
+            elif flow_rate is not None:
+                sol = fm.solve_flow_rate(channel, flow_rate, outlet_pressure)
+            else:
+                sol = fm.solve(channel, pressure_drop, outlet_pressure)
+    except AirwayFSIError as err:
+        what = {"rnsp": "the RNS/P solve failed: ",
+                "navier-stokes": "the Navier–Stokes solve failed: "}.get(model, "")
+        _fail(f"{what if err.exit_code == 3 else ''}{err}", code=err.exit_code)
+        raise
+    except ValueError as err:
+        _fail(str(err))
+        raise
+    write_fluid(out, sol, prof.h_m, {**extra, "profile": str(profile),
+                                     "imposed": "pressure_drop" if flow_rate is None
+                                     else "flow_rate"},
+                march=march, walls_m=prof.walls_m)
+    sep = "none" if sol.separation_x_m is None else f"{sol.separation_x_m:.6g} m"
+    console.print(f"{sol.model}: Δp = {sol.pressure_drop_Pa:.6g} Pa, φ = "
+                  f"{sol.flow_rate_m3_s:.6g} m³/s, constriction h = "
+                  f"{sol.constriction_height_m:.6g} m at x = {sol.constriction_x_m:.6g} m, "
+                  f"separation at {sep}", highlight=False)
+    if "reynolds_number" in sol.extras:
+        console.print(f"Re = {sol.extras['reynolds_number']:.5g}, peak wall shear "
+                      f"{sol.extras.get('wall_shear_max_Pa', float('nan')):.5g} Pa"
+                      + (f", RNS/P domain start x = {sol.extras['rnsp_start_x_m']:.6g} m"
+                         if "rnsp_start_x_m" in sol.extras else ""), highlight=False)
+    console.print(f"results written to {out}", highlight=False)
+
+
+def _fluid_config(model: str, dp: float | None, c: float, rho: float, mu: float,
+                  viscous_loss: bool, outlet_pressure: float, start_ratio: float,
+                  downstream: str, inlet: str, n_eta: int, eta_clustering: float, n_x: int,
+                  backend: str) -> FluidConfig:
+    """The ``[fluid]`` section of the ``fluid`` command's options; exit 2 naming the option."""
     names = {"pressure_drop_Pa": "--dp", "separation_coefficient": "--c",
              "density_kg_m3": "--rho", "viscosity_Pa_s": "--mu",
              "outlet_pressure_Pa": "--outlet-pressure", "rnsp_start_ratio": "--start-ratio",
              "rnsp_n_eta": "--n-eta", "rnsp_eta_clustering": "--eta-clustering",
              "rnsp_n_x": "--n-x"}
-    if model == "navier-stokes":
-        _navier_stokes(profile, dp, flow_rate, width, rho, mu, outlet_pressure, out)
-        return
     try:
-        fc = FluidConfig(model=model, pressure_drop_Pa=600.0 if dp is None else dp,
-                         separation_coefficient=c, density_kg_m3=rho, viscosity_Pa_s=mu,
-                         viscous_loss=viscous_loss, outlet_pressure_Pa=outlet_pressure,
-                         rnsp_start_ratio=start_ratio, rnsp_downstream=downstream,
-                         rnsp_inlet=inlet, rnsp_n_eta=n_eta, rnsp_eta_clustering=eta_clustering,
-                         rnsp_n_x=n_x, rnsp_backend=backend)
+        return FluidConfig.model_validate(dict(
+            model=model, pressure_drop_Pa=600.0 if dp is None else dp,
+            separation_coefficient=c, density_kg_m3=rho, viscosity_Pa_s=mu,
+            viscous_loss=viscous_loss, outlet_pressure_Pa=outlet_pressure,
+            rnsp_start_ratio=start_ratio, rnsp_downstream=downstream, rnsp_inlet=inlet,
+            rnsp_n_eta=n_eta, rnsp_eta_clustering=eta_clustering, rnsp_n_x=n_x,
+            rnsp_backend=backend))
     except ValidationError as err:
         msgs = [f"{names.get(str(e['loc'][0]), e['loc'][0])} (fluid.{e['loc'][0]}): {e['msg']} "
                 f"(got {e.get('input')!r})" for e in err.errors()]
         _fail("invalid option: " + "; ".join(msgs))
         raise
-    _check_width(width)
-    prof = _read_profile(profile)
-    x, h = prof.x_m, prof.h_m
-    channel = Channel.from_profile(x, h, width)
-    march: RNSPResult | None = None
-    try:
-        if fc.model == "rnsp":
-            rn = RNSP(density_kg_m3=fc.density_kg_m3, viscosity_Pa_s=fc.viscosity_Pa_s,
-                      n_eta=fc.rnsp_n_eta, eta_clustering=fc.rnsp_eta_clustering,
-                      inlet=fc.rnsp_inlet, start_ratio=fc.rnsp_start_ratio,
-                      downstream=fc.rnsp_downstream, n_x=fc.rnsp_n_x, backend=fc.rnsp_backend,
-                      pressure_drop_rtol=fc.rnsp_pressure_tolerance,
-                      newton_tol=fc.rnsp_newton_tolerance)
-            if flow_rate is not None:
-                sol, march = rn.solve_flow_rate_detailed(channel, flow_rate,
-                                                         fc.outlet_pressure_Pa)
-            else:
-                sol, march = rn.solve_detailed(channel, fc.pressure_drop_Pa,
-                                               fc.outlet_pressure_Pa)
-        else:
-            fm = Bernoulli(fc.separation_coefficient, fc.density_kg_m3, fc.viscosity_Pa_s,
-                           fc.viscous_loss)
-            if flow_rate is not None:
-                sol = _bernoulli_at_flow_rate(fm, channel, flow_rate, fc.outlet_pressure_Pa)
-            else:
-                sol = fm.solve(channel, fc.pressure_drop_Pa, fc.outlet_pressure_Pa)
-    except ValueError as err:
-        _fail(str(err))
-        raise
-    except (RNSPConvergenceError, RNSPBracketError) as err:
-        _fail(f"the RNS/P solve failed: {err}", code=3)
-        raise
-    write_fluid(out, sol, h, {"width_m": width, "inlet_area_m2": width * float(h[0]),
-                              "imposed": "pressure_drop" if flow_rate is None else "flow_rate",
-                              "profile": str(profile), "fluid": fc.model_dump()},
-                march=march, walls_m=prof.walls_m)
-    sep = "none" if sol.separation_x_m is None else f"{sol.separation_x_m:.6g} m"
-    console.print(f"Δp = {sol.pressure_drop_Pa:.6g} Pa, φ = {sol.flow_rate_m3_s:.6g} m³/s, "
-                  f"constriction h = {sol.constriction_height_m:.6g} m at x = "
-                  f"{sol.constriction_x_m:.6g} m, separation at {sep}", highlight=False)
-    if march is not None:
-        console.print(f"RNS/P: Re = {march.reynolds_number:.5g}, domain start x = "
-                      f"{sol.extras['rnsp_start_x_m']:.6g} m, peak wall shear "
-                      f"{sol.extras['wall_shear_max_Pa']:.5g} Pa", highlight=False)
-    console.print(f"results written to {out}", highlight=False)
-
-
-def _navier_stokes(profile: Path, dp: float | None, flow_rate: float | None, width: float,
-                   rho: float, mu: float, outlet_pressure: float, out: Path) -> None:
-    """``fluid --model navier-stokes``: the steady NS reference on a rigid channel."""
-    import numpy as np
-
-    from .fluid import FluidSolution
-    from .fluid.navier_stokes import (
-        NavierStokesBracketError,
-        NavierStokesConvergenceError,
-        solve_navier_stokes,
-        solve_navier_stokes_pressure_drop,
-    )
-    from .io import write_fluid
-
-    _check_width(width)
-    for name, value in (("--rho", rho), ("--mu", mu)):
-        if not (math.isfinite(value) and value > 0):
-            _fail(f"invalid option: {name} must be a finite number > 0, got {value!r}")
-    if dp is not None and not (math.isfinite(dp) and dp > 0):
-        _fail(f"invalid option: --dp must be > 0 (Pa) for navier-stokes, got {dp!r}")
-    prof = _read_profile(profile)
-    x, h = prof.x_m, prof.h_m
-    lower, upper = prof.walls_m if prof.walls_m is not None else (np.zeros_like(h), h)
-    t0 = time.perf_counter()
-    try:
-        with console.status("solving the Navier–Stokes reference (Reynolds continuation)"):
-            if flow_rate is not None:
-                res = solve_navier_stokes(x, lower, upper, flow_rate, width_m=width,
-                                          density_kg_m3=rho, viscosity_Pa_s=mu)
-            else:
-                res = solve_navier_stokes_pressure_drop(x, lower, upper,
-                                                        600.0 if dp is None else dp,
-                                                        width_m=width, density_kg_m3=rho,
-                                                        viscosity_Pa_s=mu)
-    except ValueError as err:
-        _fail(str(err))
-        raise
-    except (NavierStokesConvergenceError, NavierStokesBracketError) as err:
-        _fail(f"the Navier–Stokes solve failed: {err}", code=3)
-        raise
-    drop = float(-res.pressure_Pa[-1])
-    i_min = int(np.argmin(h))
-    sol = FluidSolution(
-        x_m=x, pressure_Pa=outlet_pressure + drop + res.pressure_Pa,
-        flow_rate_m3_s=res.flow_rate_m3_s, constriction_x_m=float(x[i_min]),
-        constriction_height_m=float(h[i_min]), separation_x_m=res.separation_x_m,
-        pressure_drop_Pa=drop, model="navier-stokes",
-        extras={"reynolds_number": res.reynolds_number,
-                "wall_shear_max_Pa": float(np.max(np.abs(np.concatenate(
-                    [res.tau_lower_Pa, res.tau_upper_Pa])))),
-                "solve_time_s": time.perf_counter() - t0},
-        wall_shear_lower_Pa=res.tau_lower_Pa, wall_shear_upper_Pa=res.tau_upper_Pa,
-        reattachment_x_m=res.reattachment_x_m)
-    write_fluid(out, sol, h, {"width_m": width, "profile": str(profile),
-                              "imposed": "pressure_drop" if flow_rate is None else "flow_rate",
-                              "density_kg_m3": rho, "viscosity_Pa_s": mu},
-                walls_m=prof.walls_m)
-    console.print(f"Navier–Stokes: Δp = {drop:.6g} Pa, φ = {res.flow_rate_m3_s:.6g} m³/s, "
-                  f"Re = {res.reynolds_number:.5g}, separation at "
-                  f"{'none' if res.separation_x_m is None else f'{res.separation_x_m:.6g} m'}",
-                  highlight=False)
-    console.print(f"results written to {out}", highlight=False)
 
 
 @app.command()
@@ -425,7 +346,7 @@ def init(
     """Write a commented example case file."""
     try:
         text = example_toml(case)
-    except ConfigError as err:
+    except InputError as err:
         _fail(str(err))
         raise
     config_from_dict(__import__("tomllib").loads(text))  # the example must validate
@@ -456,7 +377,7 @@ def study(
     """The coupled steady state over a grid of parameters: study.csv, summary.json."""
     import tomllib
 
-    from .io import atomic_directory, write_csv, write_json
+    from .io import write_directory
     from .studies import grid_points, parameter_study
 
     cfg = _load(config, set_)
@@ -476,7 +397,7 @@ def study(
         combos = grid_points(grid)
         for params in combos:  # validate every combination before running anything
             with_overrides(cfg, params)
-    except (ValueError, ConfigError) as err:
+    except (ValueError, InputError) as err:
         _fail(str(err))
         raise
     with Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
@@ -485,17 +406,8 @@ def study(
         task = progress.add_task("", total=len(combos))
         result = parameter_study(cfg, grid, workers=workers, progress=lambda pt: progress.update(
             task, advance=1, description=f"point {pt.index}: {pt.outcome}"))
-    with atomic_directory(out) as tmp:
-        write_csv(tmp / "study.csv", result.columns())
-        write_json(tmp / "config.json", cfg.model_dump())
-        write_json(tmp / "summary.json", {
-            "points": len(result.points), "grid": grid, "scheduler": result.scheduler,
-            "wall_time_s": result.seconds,
-            "converged_points": sum(p.outcome == "converged" for p in result.points),
-            "failed_points": [{"index": p.index, "parameters": p.parameters,
-                               "outcome": p.outcome, "message": p.message}
-                              for p in result.points if p.outcome != "converged"],
-            "airwayfsi_version": __version__, "config": cfg.model_dump()})
+    write_directory(out, {"study.csv": result.columns()},
+                    {"config.json": cfg.model_dump(), "summary.json": result.summary(grid, cfg)})
     ok = sum(p.outcome == "converged" for p in result.points)
     console.print(f"{ok}/{len(result.points)} points converged in {result.seconds:.1f} s "
                   f"({result.scheduler})", highlight=False)

@@ -1,23 +1,48 @@
-"""Quasi-static fluid–structure coupling: walls, relaxation strategies and the fixed-point loop."""
+"""Quasi-static fluid–structure coupling: walls on the fluid grid, update strategies, the
+fixed-point loop, Δp sweeps and pseudo-arclength continuation.
+
+==========================  ============================================================
+:mod:`.walls`               the :class:`Wall` protocol; linear FE wall under a flat wall;
+                            Winkler springs
+:mod:`.curved_wall`         linear FE wall facing a curved rigid wall (the palate)
+:mod:`.relaxation`          constant, Aitken, IQN-ILS, Newton (swappable strategies)
+:mod:`.iteration`           :func:`solve_coupled`: fluid → pressure → wall → gap → …
+:mod:`.sweep`               :func:`sweep`: steady states over Δp with predictors, retries
+:mod:`.continuation`        :func:`trace_branch`: through folds by arc length
+==========================  ============================================================
+"""
 
 from ..errors import ClosureError, ConvergenceError, CouplingError, FluidModelError
+from .continuation import Branch, LinearWallProblem, SofteningWinklerProblem, trace_branch
+from .curved_wall import CurvedWall
 from .iteration import CoupledSolution, CouplingSettings, solve_coupled
 from .relaxation import AitkenRelaxation, ConstantRelaxation, Relaxation, make_relaxation
-from .wall import FEWall, Wall, WinklerWall
+from .sweep import SweepPoint, SweepResult, pressure_range, sweep
+from .walls import FEWall, LinearFEWall, Wall, WinklerWall
 
 __all__ = [
     "AitkenRelaxation",
+    "Branch",
     "ClosureError",
     "ConstantRelaxation",
     "ConvergenceError",
     "CoupledSolution",
     "CouplingError",
     "CouplingSettings",
+    "CurvedWall",
     "FEWall",
     "FluidModelError",
+    "LinearFEWall",
+    "LinearWallProblem",
     "Relaxation",
+    "SofteningWinklerProblem",
+    "SweepPoint",
+    "SweepResult",
     "Wall",
     "WinklerWall",
     "make_relaxation",
+    "pressure_range",
     "solve_coupled",
+    "sweep",
+    "trace_branch",
 ]

@@ -21,7 +21,8 @@ three stations, so the interpolation never leaves a facet). The other faces list
            d_\mathrm{ref} = p_\mathrm{ref}\, S K^{-1} g,
 
 affine in ``p`` with a dense compliance matrix ``C`` built once (one factorised solve per
-station) as for :class:`~airwayfsi.coupling.wall.FEWall`.
+station) as for :class:`~airwayfsi.coupling.walls.FEWall`. The wall shear traction is not
+applied (``applies_shear`` is False; the configuration rejects it for the palate).
 """
 
 from __future__ import annotations
@@ -35,70 +36,12 @@ import skfem
 
 from .._types import FloatArray
 from ..geometry.channel import CurvedChannel, curved_channel
-from ..solid import LinearElasticSolid, SolidState
-from ..solid.elasticity import FACET_INTORDER, hat_weights
-from .wall import LinearFEWallBase
+from ..solid import BoundaryChain, LinearSolid, SolidState
+from ..solid.linear import FACET_INTORDER, hat_weights
+from .walls import LinearFEWall
 
 
-class BoundaryChain:
-    """The displacement nodes of an open boundary, in order along it.
-
-    Attributes
-    ----------
-    points_m : (2, n) array
-        Node positions (vertices and mid-edge nodes alternate), from the upstream end.
-    dofs_x, dofs_y : (n,) int arrays
-        Their displacement dofs.
-    sigma_m : (n,) array
-        Arclength along the chain (sum of chords node to node, m).
-    facets : (nf,) int array
-        Boundary facets in chain order; facet ``k`` holds nodes ``2k, 2k+1, 2k+2``.
-    """
-
-    def __init__(self, solid: LinearElasticSolid, boundary: str,
-                 upstream_point_m: Sequence[float] | FloatArray) -> None:
-        mesh = solid.mesh
-        facets = np.asarray((mesh.boundaries or {})[boundary])
-        b = solid.basis_u
-        if not b.facet_dofs.size:
-            raise ValueError("BoundaryChain needs a quadratic (P2) displacement basis")
-        adj: dict[int, list[tuple[int, int]]] = {}
-        for f in facets.tolist():
-            v0, v1 = int(mesh.facets[0, f]), int(mesh.facets[1, f])
-            adj.setdefault(v0, []).append((f, v1))
-            adj.setdefault(v1, []).append((f, v0))
-        ends = [v for v, lst in adj.items() if len(lst) == 1]
-        if len(ends) != 2 or any(len(lst) > 2 for lst in adj.values()):
-            raise ValueError(f"boundary {boundary!r} must be one open curve (found "
-                             f"{len(ends)} ends)")
-        up = np.asarray(upstream_point_m, dtype=float)
-        pv = mesh.p
-        ends.sort(key=lambda v: float(np.hypot(*(pv[:, v] - up))))
-        order_v = [ends[0]]
-        order_f: list[int] = []
-        prev_f = -1
-        while len(order_f) < facets.size:
-            v = order_v[-1]
-            f, w = next((f, w) for f, w in adj[v] if f != prev_f)
-            order_f.append(f)
-            order_v.append(w)
-            prev_f = f
-        nodes_x, nodes_y = [], []
-        for k, f in enumerate(order_f):
-            v = order_v[k]
-            nodes_x += [int(b.nodal_dofs[0, v]), int(b.facet_dofs[0, f])]
-            nodes_y += [int(b.nodal_dofs[1, v]), int(b.facet_dofs[1, f])]
-        nodes_x.append(int(b.nodal_dofs[0, order_v[-1]]))
-        nodes_y.append(int(b.nodal_dofs[1, order_v[-1]]))
-        self.dofs_x = np.array(nodes_x)
-        self.dofs_y = np.array(nodes_y)
-        self.points_m: FloatArray = b.doflocs[:, self.dofs_x].copy()
-        self.sigma_m: FloatArray = np.concatenate(
-            [[0.0], np.cumsum(np.hypot(*np.diff(self.points_m, axis=1)))])
-        self.facets = np.array(order_f)
-
-
-def chain_pressure_operator(solid: LinearElasticSolid, chain: BoundaryChain) -> sp.csr_matrix:
+def chain_pressure_operator(solid: LinearSolid, chain: BoundaryChain) -> sp.csr_matrix:
     """``G`` (ndofs × n): the load of the traction ``−p n`` with ``p`` piecewise linear in the
     arclength σ between the chain's nodes, ``G @ p_nodes``."""
     fb = skfem.FacetBasis(solid.mesh, solid.basis_u.elem, facets=chain.facets,
@@ -134,12 +77,12 @@ def chain_pressure_operator(solid: LinearElasticSolid, chain: BoundaryChain) -> 
     return sp.csr_matrix(L @ H)
 
 
-class CurvedWall(LinearFEWallBase):
+class CurvedWall(LinearFEWall):
     """A linear elastic solid whose wetted boundary faces a rigid curved wall.
 
     Parameters
     ----------
-    solid : LinearElasticSolid
+    solid : LinearSolid
         Assembled and factorised solid (P2 displacement).
     boundary : str
         The wetted boundary (one open curve).
@@ -158,14 +101,14 @@ class CurvedWall(LinearFEWallBase):
     polygon_m : (2, k) array, optional
         The solid's contour, for the checks of :func:`curved_channel`.
     operator : "auto", "compliance" or "direct"
-        As for :class:`~airwayfsi.coupling.wall.FEWall`.
+        As for :class:`~airwayfsi.coupling.walls.FEWall`.
     """
 
     _key_tag = b"airwayfsi-curved-compliance-v1"
 
     def __init__(
         self,
-        solid: LinearElasticSolid,
+        solid: LinearSolid,
         boundary: str,
         opposite_wall_m: FloatArray,
         upstream_point_m: Sequence[float] | FloatArray,
@@ -221,8 +164,6 @@ class CurvedWall(LinearFEWallBase):
             else:
                 self._d_ref = np.zeros(self.x_m.size)
         return self._d_ref
-
-    applies_shear = False  # the wall shear traction is only implemented for FEWall so far
 
     def displacement(self, pressure_Pa: FloatArray,
                      shear_Pa: FloatArray | None = None) -> FloatArray:

@@ -25,14 +25,15 @@ from functools import partial
 
 import numpy as np
 
+from .._types import FloatArray
 from ..errors import (
     ClosureError,
     ConvergenceError,
     FluidModelError,
 )
-from ..fluid.base import Channel, FloatArray, FluidModel, FluidSolution, pressure_jacobian
+from ..fluid.base import Channel, FluidModel, FluidSolution
 from .relaxation import AitkenRelaxation, Relaxation
-from .wall import Wall
+from .walls import Wall
 
 
 def _jacobian_at(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,
@@ -134,7 +135,7 @@ def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
     except (RuntimeError, ValueError, ArithmeticError) as err:
         where = "on the rigid channel" if k == 0 else f"in coupling iteration {k}"
         raise FluidModelError(
-            f"the {getattr(fluid, 'name', 'fluid')} model failed at Δp = {pressure_drop_Pa:.6g} "
+            f"the {fluid.name} model failed at Δp = {pressure_drop_Pa:.6g} "
             f"Pa {where} (minimum gap {float(np.min(channel.h_m)):.6g} m): "
             f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
 
@@ -142,7 +143,7 @@ def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
 def _wall_response(wall: Wall, sol: FluidSolution) -> FloatArray:
     """The wall's gap reduction under the fluid's pressure, and its shear when the wall
     applies it (``wall.applies_shear``) and the model computes it."""
-    shear = sol.wall_shear_lower_Pa if getattr(wall, "applies_shear", False) else None
+    shear = sol.wall_shear_lower_Pa if wall.applies_shear else None
     return np.asarray(wall.displacement(sol.pressure_Pa, shear))
 
 
@@ -159,15 +160,14 @@ def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_d
                       outlet_pressure_Pa: float) -> FloatArray | None:
     """``∂r/∂d = −C ∂p/∂h − I`` (n, n) at the gap ``h``, or None without a compliance matrix.
 
-    ``C`` is the wall's compliance; ``∂p/∂h`` the fluid model's ``pressure_jacobian`` when it
-    has one, else its ``approximate_pressure_jacobian`` (for Broyden-corrected Newton), else
-    central differences.
+    ``C`` is the wall's compliance; ``∂p/∂h`` the fluid model's ``pressure_jacobian`` (exact,
+    or the approximation that the Newton strategy corrects by Broyden updates, as the model
+    declares in ``jacobian_kind``).
     """
-    compliance = getattr(wall, "compliance", None)
+    compliance = wall.compliance
     if compliance is None:
         return None
-    channel = _channel(wall, gap)
-    p_h, _ = pressure_jacobian(fluid, channel, pressure_drop_Pa, outlet_pressure_Pa)
+    p_h = fluid.pressure_jacobian(_channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa)
     cp = compliance @ p_h  # dense @ sparse (Bernoulli) or dense @ dense
     return np.asarray(-np.asarray(cp) - np.eye(gap.size))
 

@@ -4,17 +4,32 @@ A fluid model maps a channel (a gap ``h(x)`` along a streamwise coordinate ``x``
 ``w`` and an inlet area ``A0``) and a pressure drop ``Δp = p0 − ps`` to the wall pressure
 ``p(x)`` and the volume flow rate ``φ``. Models are small frozen dataclasses holding their
 parameters; ``solve`` is pure (arrays in, a :class:`FluidSolution` out).
+
+Everything the coupling may ask of a model is declared in :class:`FluidModel`: the solve at an
+imposed Δp and at an imposed flow rate, and the pressure Jacobian ``∂p/∂h`` with its kind
+(``jacobian_kind``: exact, an approximation that Newton corrects by Broyden updates, or central
+differences). No capability is discovered by probing attributes.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Literal, Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from .._types import FloatArray
+
+#: What ``FluidModel.pressure_jacobian`` returns: ``"exact"`` (analytic, or central
+#: differences to the step), ``"approximate"`` (a cheap stand-in: Newton corrects it by
+#: Broyden updates, continuation replaces it by central differences) or
+#: ``"finite-difference"`` (central differences, two solves per station).
+JacobianKind: TypeAlias = Literal["exact", "approximate", "finite-difference"]
+
+#: ``∂p/∂h`` (Pa/m), shape (n, n): dense, or sparse where the model's structure allows.
+Jacobian: TypeAlias = FloatArray | sp.csr_matrix
 
 
 @dataclass(frozen=True)
@@ -32,12 +47,16 @@ class Channel:
     inlet_height_m : float
         Height of the upstream reservoir channel H0 (m); the inlet area is ``A0 = w·H0``.
         Defaults to ``h_m[0]`` when built with :meth:`from_profile`.
+    lower_wall_m : (n,) array or None
+        Height of the lower wall (m) at the stations, for the models that depend on both
+        walls (Navier–Stokes); the reduced models use only the gap. None: flat at 0.
     """
 
     x_m: FloatArray
     h_m: FloatArray
     width_m: float
     inlet_height_m: float
+    lower_wall_m: FloatArray | None = None
 
     def __post_init__(self) -> None:
         x = np.asarray(self.x_m, dtype=float)
@@ -62,15 +81,32 @@ class Channel:
             raise ValueError(f"inlet_height_m must be > 0, got {self.inlet_height_m!r}")
         object.__setattr__(self, "x_m", x)
         object.__setattr__(self, "h_m", h)
+        if self.lower_wall_m is not None:
+            lower = np.asarray(self.lower_wall_m, dtype=float)
+            if lower.shape != x.shape or not np.all(np.isfinite(lower)):
+                raise ValueError(f"lower_wall_m must be finite with the shape of x_m {x.shape}, "
+                                 f"got {lower.shape}")
+            object.__setattr__(self, "lower_wall_m", lower)
 
     @classmethod
     def from_profile(
-        cls, x_m: FloatArray, h_m: FloatArray, width_m: float, inlet_height_m: float | None = None
+        cls, x_m: FloatArray, h_m: FloatArray, width_m: float, inlet_height_m: float | None = None,
+        lower_wall_m: FloatArray | None = None,
     ) -> Channel:
         """A channel whose inlet area is that of its first station unless given."""
         h = np.asarray(h_m, dtype=float)
         return cls(np.asarray(x_m, dtype=float), h, width_m,
-                   float(h[0]) if inlet_height_m is None else inlet_height_m)
+                   float(h[0]) if inlet_height_m is None else inlet_height_m, lower_wall_m)
+
+    def with_gap(self, h_m: FloatArray) -> Channel:
+        """The same channel with another gap (m), shape (n,); the lower wall stays."""
+        return Channel(self.x_m, h_m, self.width_m, self.inlet_height_m, self.lower_wall_m)
+
+    @property
+    def walls_m(self) -> tuple[FloatArray, FloatArray]:
+        """``(lower, upper)`` wall heights (m), shape (n,) each: ``upper = lower + h``."""
+        lower = np.zeros_like(self.h_m) if self.lower_wall_m is None else self.lower_wall_m
+        return lower, lower + self.h_m
 
     @property
     def area_m2(self) -> FloatArray:
@@ -131,17 +167,37 @@ class FluidSolution:
 
 @runtime_checkable
 class FluidModel(Protocol):
-    """What the coupling needs from a fluid model."""
+    """What the coupling, continuation and the command line need from a fluid model.
+
+    A model is a frozen dataclass of parameters; each method is pure (no state between calls).
+    """
 
     @property
     def name(self) -> str:
         """Model name, recorded with results."""
         ...
 
+    @property
+    def jacobian_kind(self) -> JacobianKind:
+        """How good :meth:`pressure_jacobian` is (see :data:`JacobianKind`)."""
+        ...
+
     def solve(
         self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
     ) -> FluidSolution:
         """Wall pressure and flow rate for the imposed ``Δp = p0 − ps`` (Pa)."""
+        ...
+
+    def solve_flow_rate(
+        self, channel: Channel, flow_rate_m3_s: float, outlet_pressure_Pa: float = 0.0
+    ) -> FluidSolution:
+        """Wall pressure and pressure drop for the imposed flow rate ``φ`` (m³/s)."""
+        ...
+
+    def pressure_jacobian(
+        self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
+    ) -> Jacobian:
+        """``∂p_i/∂h_j`` (Pa/m), shape (n, n), at fixed Δp; its quality is ``jacobian_kind``."""
         ...
 
 
@@ -158,32 +214,16 @@ def finite_difference_jacobian(
         hp, hm = h.copy(), h.copy()
         hp[j] += dh
         hm[j] -= dh
-        pp = model.solve(Channel(channel.x_m, hp, channel.width_m, channel.inlet_height_m),
-                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
-        pm = model.solve(Channel(channel.x_m, hm, channel.width_m, channel.inlet_height_m),
-                         pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        pp = model.solve(channel.with_gap(hp), pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        pm = model.solve(channel.with_gap(hm), pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
         jac[:, j] = (pp - pm) / (2 * dh)
     return jac
 
 
-def pressure_jacobian(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
-                      outlet_pressure_Pa: float = 0.0) -> tuple[Any, bool]:
-    """The best available ``∂p/∂h`` (Pa/m), shape (n, n), and whether it is exact.
-
-    The matrix is returned as the model gives it: dense, or sparse (Bernoulli's is a diagonal
-    plus one column, which keeps ``C @ ∂p/∂h`` cheap).
-
-    The model's ``pressure_jacobian`` (exact) when it has one, else its
-    ``approximate_pressure_jacobian`` (a cheap stand-in, e.g. Bernoulli's for RNS/P), else
-    central differences (exact to the step, two solves per station).
-    """
-    exact = getattr(fluid, "pressure_jacobian", None)
-    approx = getattr(fluid, "approximate_pressure_jacobian", None)
-    fn = exact or approx
-    if fn is None:
-        jac: Any = finite_difference_jacobian(fluid, channel, pressure_drop_Pa,
-                                              outlet_pressure_Pa)
-    else:
-        jac = fn(channel, pressure_drop_Pa, outlet_pressure_Pa)
-    return jac, exact is not None or approx is None
-
+def exact_pressure_jacobian(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
+                            outlet_pressure_Pa: float = 0.0) -> Jacobian:
+    """The model's Jacobian when it is exact, else central differences (for the callers that
+    need the true Jacobian, e.g. the continuation corrector)."""
+    if fluid.jacobian_kind == "approximate":
+        return finite_difference_jacobian(fluid, channel, pressure_drop_Pa, outlet_pressure_Pa)
+    return fluid.pressure_jacobian(channel, pressure_drop_Pa, outlet_pressure_Pa)

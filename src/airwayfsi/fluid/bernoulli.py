@@ -32,7 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .base import Channel, FloatArray, FluidSolution, finite_difference_jacobian
+from .._types import FloatArray
+from ..constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
+from .base import Channel, FluidSolution, JacobianKind, finite_difference_jacobian
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,17 @@ def find_separation(x_m: FloatArray, area_m2: FloatArray, c: float) -> Separatio
 
 
 @dataclass(frozen=True)
+class _Terms:
+    """``Δp = aφ² + bφ`` on one channel: the separation, ``a`` (Pa s²/m⁶), ``b`` (Pa s/m³)
+    and the cumulative ``∫ h⁻³ dx`` (m⁻², shape (n,); None without the viscous loss)."""
+
+    separation: Separation
+    a: float
+    b: float
+    cumulative: FloatArray | None
+
+
+@dataclass(frozen=True)
 class Bernoulli:
     """Bernoulli flow with separation at ``A = c·A_c``; see the module docstring.
 
@@ -109,8 +122,8 @@ class Bernoulli:
     """
 
     separation_coefficient: float = 1.05
-    density_kg_m3: float = 1.2
-    viscosity_Pa_s: float = 1.8e-5
+    density_kg_m3: float = AIR_DENSITY_KG_M3
+    viscosity_Pa_s: float = AIR_VISCOSITY_PA_S
     viscous_loss: bool = False
     name: str = "bernoulli"
 
@@ -124,43 +137,71 @@ class Bernoulli:
         if not self.viscosity_Pa_s > 0:
             raise ValueError(f"viscosity_Pa_s must be > 0, got {self.viscosity_Pa_s!r}")
 
+    @property
+    def jacobian_kind(self) -> JacobianKind:
+        """``"exact"``: analytic (inviscid), or central differences (with the viscous loss)."""
+        return "exact"
+
     def solve(
         self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
     ) -> FluidSolution:
         """Wall pressure ``p(x)`` (Pa) and flow rate ``φ`` (m³/s) for ``Δp = p0 − ps`` ≥ 0."""
         if not pressure_drop_Pa >= 0:
             raise ValueError(f"pressure_drop_Pa must be >= 0, got {pressure_drop_Pa!r}")
+        t = self._terms(channel)
+        if self.viscous_loss:
+            phi = (
+                2.0
+                * pressure_drop_Pa
+                / (t.b + np.sqrt(t.b**2 + 4 * t.a * pressure_drop_Pa))
+            )
+        else:
+            phi = float(np.sqrt(pressure_drop_Pa / t.a))
+        return self._solution(channel, t, float(phi), float(pressure_drop_Pa), outlet_pressure_Pa)
+
+    def solve_flow_rate(
+        self, channel: Channel, flow_rate_m3_s: float, outlet_pressure_Pa: float = 0.0
+    ) -> FluidSolution:
+        """The solution at an imposed flow rate ``φ`` ≥ 0 (m³/s): ``Δp = aφ² + bφ`` exactly
+        (the separation point depends on the geometry only)."""
+        phi = float(flow_rate_m3_s)
+        if not (np.isfinite(phi) and phi >= 0):
+            raise ValueError(f"flow_rate_m3_s must be a finite number >= 0, got {flow_rate_m3_s!r}")
+        t = self._terms(channel)
+        return self._solution(channel, t, phi, t.a * phi**2 + t.b * phi, outlet_pressure_Pa)
+
+    def _terms(self, channel: Channel) -> _Terms:
+        """Separation and the coefficients of ``Δp = aφ² + bφ`` on a channel."""
         x, h, w = channel.x_m, channel.h_m, channel.width_m
-        area = channel.area_m2
         a0 = channel.inlet_area_m2
-        sep = find_separation(x, area, self.separation_coefficient)
+        sep = find_separation(x, channel.area_m2, self.separation_coefficient)
         if not sep.area_m2 < a0:
             raise ValueError(
                 f"the separation area c·Ac = {sep.area_m2:.6g} m² must be smaller than the inlet "
                 f"area A0 = {a0:.6g} m² (reduce c or check the channel)"
             )
-        rho, mu = self.density_kg_m3, self.viscosity_Pa_s
-        p0 = outlet_pressure_Pa + pressure_drop_Pa
+        a_coef = 0.5 * self.density_kg_m3 * (1.0 / sep.area_m2**2 - 1.0 / a0**2)
+        if not self.viscous_loss:
+            return _Terms(sep, a_coef, 0.0, None)
+        inv_h3 = h**-3
+        cumulative = np.concatenate(
+            ([0.0], np.cumsum(0.5 * (inv_h3[1:] + inv_h3[:-1]) * np.diff(x)))
+        )
+        k = sep.index_last_attached
+        h_s = sep.area_m2 / w
+        i_s = cumulative[k] + 0.5 * (inv_h3[k] + h_s**-3) * (sep.x_m - x[k])
+        return _Terms(sep, a_coef, 12.0 * self.viscosity_Pa_s * i_s / w, cumulative)
 
-        a_coef = 0.5 * rho * (1.0 / sep.area_m2**2 - 1.0 / a0**2)
-        if self.viscous_loss:
-            inv_h3 = h**-3
-            cumulative = np.concatenate(
-                ([0.0], np.cumsum(0.5 * (inv_h3[1:] + inv_h3[:-1]) * np.diff(x)))
-            )
-            k = sep.index_last_attached
-            h_s = sep.area_m2 / w
-            i_s = cumulative[k] + 0.5 * (inv_h3[k] + h_s**-3) * (sep.x_m - x[k])
-            b_coef = 12.0 * mu * i_s / w
-            phi = (
-                2.0
-                * pressure_drop_Pa
-                / (b_coef + np.sqrt(b_coef**2 + 4 * a_coef * pressure_drop_Pa))
-            )
-            loss = 12.0 * mu * phi / w * cumulative
-        else:
-            phi = float(np.sqrt(pressure_drop_Pa / a_coef))
-            loss = np.zeros_like(x)
+    def _solution(self, channel: Channel, t: _Terms, phi: float, pressure_drop_Pa: float,
+                  outlet_pressure_Pa: float) -> FluidSolution:
+        x, w = channel.x_m, channel.width_m
+        area = channel.area_m2
+        a0 = channel.inlet_area_m2
+        sep = t.separation
+        rho = self.density_kg_m3
+        p0 = outlet_pressure_Pa + pressure_drop_Pa
+        loss = (np.zeros_like(x) if t.cumulative is None
+                else 12.0 * self.viscosity_Pa_s * phi / w * t.cumulative)
         p = p0 + 0.5 * rho * phi**2 * (1.0 / a0**2 - 1.0 / area**2) - loss
         p[sep.index_last_attached + 1 :] = outlet_pressure_Pa
         return FluidSolution(

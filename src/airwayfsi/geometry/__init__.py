@@ -1,6 +1,18 @@
-"""Geometry of the cases (pure, closed-form) and their finite-element meshes."""
+"""Geometry of the cases (pure: coordinate arrays and dataclasses) and their meshes.
+
+================  ==================================================================
+:mod:`.polygon`   areas, intersections, point location, closest points, thickness
+:mod:`.contour`   labelled closed contours: validation, smoothing, masks → contours
+:mod:`.channel`   the curved channel between a wall and a rigid opposite wall
+:mod:`.invitro`   the in-vitro cylinder in its pipe (closed form)
+:mod:`.palate`    the default velum and pharyngeal wall (synthetic), the palate geometry
+:mod:`.mesh`      gmsh: curved quadratic triangles with named boundaries
+================  ==================================================================
+
+Reading and writing the geometry files is :mod:`airwayfsi.io.inputs`.
+"""
 
 from .invitro import InVitroGeometry
-from .mesh import mesh_invitro
+from .mesh import mesh_contour, mesh_invitro
 
-__all__ = ["InVitroGeometry", "mesh_invitro"]
+__all__ = ["InVitroGeometry", "mesh_contour", "mesh_invitro"]

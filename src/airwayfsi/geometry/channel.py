@@ -30,30 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._types import FloatArray
-from .contour import GeometryError, points_in_polygon, segment_intersections
-
-
-def closest_points(points: FloatArray, polyline: FloatArray,
-                   ) -> tuple[FloatArray, FloatArray, np.ndarray, FloatArray]:
-    """Closest points of an open polyline (2, m) to each of ``points`` (2, k).
-
-    Returns ``(q, dist, segment, t)``: the closest points (2, k), their distances (k,), the
-    segment index (k,) and the parameter ``t ∈ [0, 1]`` along that segment.
-    """
-    a = polyline[:, :-1]
-    ab = np.diff(polyline, axis=1)
-    ll = np.maximum(np.sum(ab * ab, axis=0), 1e-300)
-    px = points[0][:, None] - a[0][None, :]
-    py = points[1][:, None] - a[1][None, :]
-    t = np.clip((px * ab[0] + py * ab[1]) / ll, 0.0, 1.0)
-    dx = px - t * ab[0]
-    dy = py - t * ab[1]
-    d2 = dx * dx + dy * dy
-    j = np.argmin(d2, axis=1)
-    k = np.arange(points.shape[1])
-    tj = t[k, j]
-    q = a[:, j] + tj * ab[:, j]
-    return q, np.sqrt(d2[k, j]), j, tj
+from ..errors import GeometryError
+from .polygon import closest_points, points_in_polygon, segment_intersections
 
 
 @dataclass(frozen=True)

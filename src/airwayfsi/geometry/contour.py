@@ -1,4 +1,4 @@
-r"""Labelled closed contours: reading, validating, smoothing and resampling, and masks.
+r"""Labelled closed contours: validating, smoothing and resampling, and extraction from masks.
 
 A 2D solid (e.g. the velum) is described by its boundary, a closed polygon whose edges carry
 one of three boundary labels:
@@ -11,20 +11,13 @@ one of three boundary labels:
     Every other face (loaded by a reference pressure).
 
 Edge ``i`` joins vertex ``i`` to vertex ``i + 1`` (cyclically). ``attached`` and ``airway`` must
-each be one contiguous run of edges.
+each be one contiguous run of edges. Coordinates are in metres; the size check rejects
+contours smaller than :data:`MIN_EXTENT_MM` or larger than :data:`MAX_EXTENT_MM` (files written
+in metres or microns, read as millimetres). Reading the files is :mod:`airwayfsi.io.inputs`.
 
-Input files are in millimetres (the size check rejects contours smaller than
-:data:`MIN_EXTENT_MM` or larger than :data:`MAX_EXTENT_MM`, i.e. files written in metres or
-microns); everything returned is in metres.
-
-* Polylines: CSV with header ``x_mm,y_mm[,boundary]`` (``boundary`` names the edge that starts at
-  the row), or JSON ``{"x_mm": [...], "y_mm": [...], "boundary": [...]}`` or with index ranges
-  ``{"x_mm", "y_mm", "attached": [first, last], "airway": [first, last]}`` (cyclic vertex ranges;
-  the run covers the edges from vertex ``first`` to vertex ``last``). A contour is *closed* when its
-  last vertex repeats the first; that duplicate is dropped (its label is ignored).
-* Masks: :func:`contour_from_mask` extracts the boundary of a binary image with marching squares
-  (level 0.5 on the pixel centres, saddles resolved so that diagonal pixels are not connected,
-  consistent with the 4-connected component count).
+* Masks: :func:`contour_from_mask` extracts the boundary of a segmented image with marching
+  squares (level 0.5 on the pixel centres, saddles resolved so that diagonal pixels are not
+  connected, consistent with the 4-connected component count).
 
 :func:`smooth_and_resample` turns a raw contour into the one meshed: corners (the ends of the
 attached run, and, for polylines, vertices turning by more than ``corner_angle_deg``) are kept;
@@ -32,21 +25,17 @@ between corners the contour is smoothed by a Gaussian of width ``smoothing_m`` a
 arclength (endpoints fixed), interpolated by a cubic spline in chord length and resampled at a
 uniform spacing per labelled run, the label changes being kept as vertices.
 """
-
 from __future__ import annotations
 
-import csv
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .._types import FloatArray
 from ..errors import GeometryError
+from .polygon import closest_points, cross, segment_intersections, self_intersection, signed_area
 
 LABELS = ("attached", "airway", "other")
 MIN_EXTENT_MM = 1.0
@@ -56,83 +45,6 @@ MIN_VERTICES = 4
 
 _MEANING = {"attached": "the root, fixed to the hard palate",
             "airway": "the surface facing the airway", "other": "the remaining faces"}
-
-
-# --------------------------------------------------------------------------- polygons
-
-
-def signed_area(points: FloatArray) -> float:
-    """Signed area of the closed polygon ``points`` (2, n): > 0 if counter-clockwise."""
-    x, y = points
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-
-
-def perimeter(points: FloatArray) -> float:
-    """Length of the closed polygon ``points`` (2, n)."""
-    return float(np.sum(np.hypot(*(np.roll(points, -1, axis=1) - points))))
-
-
-def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    return np.asarray(a[0] * b[1] - a[1] * b[0])
-
-
-def segment_intersections(p0: FloatArray, p1: FloatArray, q0: FloatArray, q1: FloatArray,
-                          ) -> tuple[np.ndarray, np.ndarray]:
-    """Index pairs ``(i, j)`` of segments ``p0[:, i]–p1[:, i]`` and ``q0[:, j]–q1[:, j]`` that
-    intersect or touch (closed segments; collinear overlaps count)."""
-    ii: list[np.ndarray] = []
-    jj: list[np.ndarray] = []
-    chunk = max(1, 2_000_000 // max(q0.shape[1], 1))
-    for start in range(0, p0.shape[1], chunk):
-        a = p0[:, start:start + chunk, None]
-        b = p1[:, start:start + chunk, None]
-        c = q0[:, None, :]
-        d = q1[:, None, :]
-        r, s = b - a, d - c
-        d1 = _cross(r, c - a)
-        d2 = _cross(r, d - a)
-        d3 = _cross(s, a - c)
-        d4 = _cross(s, b - c)
-        scale = np.maximum(np.hypot(*r) * np.hypot(*s), 1e-300)
-        eps = 1e-12 * scale
-        proper = (((d1 > eps) & (d2 < -eps)) | ((d1 < -eps) & (d2 > eps))) & (
-            ((d3 > eps) & (d4 < -eps)) | ((d3 < -eps) & (d4 > eps)))
-
-        def on(p: Any, q0_: Any, q1_: Any, dist: Any, eps: Any = eps) -> Any:
-            return (np.abs(dist) <= eps) & (np.minimum(q0_[0], q1_[0]) - 1e-12 <= p[0]) & (
-                p[0] <= np.maximum(q0_[0], q1_[0]) + 1e-12) & (
-                np.minimum(q0_[1], q1_[1]) - 1e-12 <= p[1]) & (
-                p[1] <= np.maximum(q0_[1], q1_[1]) + 1e-12)
-
-        touch = on(c, a, b, d1) | on(d, a, b, d2) | on(a, c, d, d3) | on(b, c, d, d4)
-        i, j = np.nonzero(proper | touch)
-        ii.append(i + start)
-        jj.append(j)
-    return np.concatenate(ii), np.concatenate(jj)
-
-
-def self_intersection(points: FloatArray) -> tuple[int, int] | None:
-    """First pair of non-adjacent edges of the closed polygon that intersect, or None."""
-    n = points.shape[1]
-    p1 = np.roll(points, -1, axis=1)
-    i, j = segment_intersections(points, p1, points, p1)
-    gap = (j - i) % n
-    bad = (i < j) & (gap != 1) & (gap != n - 1)
-    if not np.any(bad):
-        return None
-    k = int(np.argmax(bad))
-    return int(i[k]), int(j[k])
-
-
-def points_in_polygon(x: FloatArray, polygon: FloatArray) -> np.ndarray:
-    """Even-odd test: which points ``x`` (2, k) lie inside the closed polygon (2, n)."""
-    px, py = polygon
-    qx, qy = np.roll(px, -1), np.roll(py, -1)
-    X, Y = x[0][:, None], x[1][:, None]
-    crosses = (py[None, :] > Y) != (qy[None, :] > Y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xi = px[None, :] + (Y - py[None, :]) * (qx - px)[None, :] / (qy - py)[None, :]
-    return np.asarray(np.sum(crosses & (xi > X), axis=1) % 2 == 1)
 
 
 # --------------------------------------------------------------------------- contours
@@ -266,134 +178,7 @@ def reverse(contour: LabelledContour) -> LabelledContour:
     return LabelledContour(pts, labels, corners, list(contour.notes))
 
 
-# --------------------------------------------------------------------------- readers
-
-
-def _expand_ranges(n: int, ranges: dict[str, Any], source: str) -> list[str]:
-    labels = ["other"] * n
-    for lab in ("attached", "airway"):
-        if lab not in ranges:
-            continue
-        r = ranges[lab]
-        if not (isinstance(r, list | tuple) and len(r) == 2 and all(isinstance(v, int)
-                                                                     for v in r)):
-            raise GeometryError(f"{source}: {lab!r} must be [first_vertex, last_vertex], got {r!r}")
-        first, last = r
-        if not (0 <= first < n and 0 <= last < n) or first == last:
-            raise GeometryError(f"{source}: {lab!r} = {r!r}: vertex indices must be distinct and "
-                                f"in [0, {n - 1}]")
-        k = first
-        while k != last:
-            if labels[k] != "other":
-                raise GeometryError(f"{source}: the 'attached' and 'airway' ranges overlap at "
-                                    f"edge {k}")
-            labels[k] = lab
-            k = (k + 1) % n
-    return labels
-
-
-def _close(xy: FloatArray, labels: list[str] | None, source: str) -> tuple[FloatArray,
-                                                                           list[str] | None]:
-    if xy.shape[1] < 2:
-        raise GeometryError(f"{source}: too few points ({xy.shape[1]})")
-    extent = float(np.max(np.ptp(xy, axis=1)))
-    gap = float(np.hypot(*(xy[:, -1] - xy[:, 0])))
-    if gap > 1e-6 * max(extent, 1e-300):
-        raise GeometryError(
-            f"{source}: the contour is open: its last point ({xy[0, -1]:.6g}, {xy[1, -1]:.6g}) mm "
-            f"is {gap:.4g} mm from its first ({xy[0, 0]:.6g}, {xy[1, 0]:.6g}) mm; repeat the first "
-            "point at the end to close it")
-    return xy[:, :-1], (labels[:-1] if labels is not None else None)
-
-
-def _read_csv(path: Path, want_labels: bool) -> tuple[FloatArray, list[str] | None]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise GeometryError(f"cannot read {path}: {err.strerror}") from None
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))
-            if r and "".join(r).strip() and not r[0].lstrip().startswith("#")]
-    if not rows:
-        raise GeometryError(f"{path}: empty file; expected a header 'x_mm,y_mm"
-                            f"{',boundary' if want_labels else ''}'")
-    header = [c.strip() for c in rows[0][1]]
-    ok = header[:2] == ["x_mm", "y_mm"] and (
-        len(header) == 2 or (want_labels and len(header) == 3 and header[2] == "boundary"))
-    if not ok:
-        raise GeometryError(f"{path} line {rows[0][0]}: header must be 'x_mm,y_mm"
-                            f"{'[,boundary]' if want_labels else ''}', got {','.join(header)!r}")
-    has_labels = len(header) == 3
-    xs, ys, labs = [], [], []
-    for lineno, row in rows[1:]:
-        cells = [c.strip() for c in row]
-        if len(cells) != len(header):
-            raise GeometryError(f"{path} line {lineno}: expected {len(header)} columns, "
-                                f"got {len(cells)}")
-        try:
-            x, y = float(cells[0]), float(cells[1])
-        except ValueError:
-            raise GeometryError(f"{path} line {lineno}: x_mm and y_mm must be numbers, got "
-                                f"{','.join(cells)!r}") from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise GeometryError(f"{path} line {lineno}: coordinates must be finite")
-        xs.append(x)
-        ys.append(y)
-        if has_labels:
-            labs.append(cells[2])
-    return np.array([xs, ys], dtype=float), (labs if has_labels else None)
-
-
-def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise GeometryError(f"cannot read {path}: {err.strerror}") from None
-    except json.JSONDecodeError as err:
-        raise GeometryError(f"{path}: invalid JSON: {err}") from None
-    if not isinstance(data, dict) or "x_mm" not in data or "y_mm" not in data:
-        raise GeometryError(f"{path}: expected a JSON object with arrays 'x_mm' and 'y_mm'")
-    return data
-
-
-def _json_xy(data: dict[str, Any], path: Path) -> FloatArray:
-    try:
-        xy = np.array([data["x_mm"], data["y_mm"]], dtype=float)
-    except (TypeError, ValueError):
-        raise GeometryError(f"{path}: 'x_mm' and 'y_mm' must be arrays of numbers of one "
-                            "length") from None
-    if xy.ndim != 2 or not np.all(np.isfinite(xy)):
-        raise GeometryError(f"{path}: 'x_mm' and 'y_mm' must be finite arrays of one length")
-    return xy
-
-
-def read_contour(path: str | Path) -> LabelledContour:
-    """Read and validate a labelled closed polyline (CSV or JSON, mm); returns metres.
-
-    See the module docstring for the formats.
-    """
-    p = Path(path)
-    source = str(p)
-    labels: list[str] | None
-    if p.suffix.lower() == ".json":
-        data = _read_json(p)
-        xy = _json_xy(data, p)
-        if "boundary" in data:
-            labels = [str(v) for v in data["boundary"]]
-            if len(labels) != xy.shape[1]:
-                raise GeometryError(f"{p}: 'boundary' has {len(labels)} entries for "
-                                    f"{xy.shape[1]} points")
-            xy, labels = _close(xy, labels, source)
-        else:
-            xy, _ = _close(xy, None, source)
-            labels = _expand_ranges(xy.shape[1], data, source)
-    else:
-        xy, labels = _read_csv(p, want_labels=True)
-        if labels is None:
-            raise GeometryError(f"{p}: a velum contour needs the column 'boundary' (attached, "
-                                "airway or other for the edge starting at each row)")
-        xy, labels = _close(xy, labels, source)
-    assert labels is not None
-    return validate_contour(xy * 1e-3, labels, source)
+# --------------------------------------------------------------------------- open polylines
 
 
 def validate_open_polyline(points_m: FloatArray, source: str) -> FloatArray:
@@ -421,35 +206,6 @@ def validate_open_polyline(points_m: FloatArray, source: str) -> FloatArray:
         raise GeometryError(f"{source}: the polyline intersects itself (segments {i[k]} and "
                             f"{j[k]})")
     return pts
-
-
-def read_polyline(path: str | Path) -> FloatArray:
-    """Read and validate an open polyline (CSV ``x_mm,y_mm`` or JSON ``x_mm``/``y_mm``); m."""
-    p = Path(path)
-    if p.suffix.lower() == ".json":
-        xy = _json_xy(_read_json(p), p)
-    else:
-        xy, _ = _read_csv(p, want_labels=False)
-    return validate_open_polyline(xy * 1e-3, str(p))
-
-
-def write_contour_csv(path: str | Path, contour: LabelledContour, header: str = "") -> None:
-    """Write a contour as CSV ``x_mm,y_mm,boundary`` (closed: the first row repeated)."""
-    pts = contour.points_m * 1e3
-    lines = [f"# {line}" for line in header.splitlines()] + ["x_mm,y_mm,boundary"]
-    for i in range(contour.n + 1):
-        k = i % contour.n
-        lab = contour.labels[k] if i < contour.n else contour.labels[0]
-        lines.append(f"{pts[0, k]:.6f},{pts[1, k]:.6f},{lab}")
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
-
-
-def write_polyline_csv(path: str | Path, points_m: FloatArray, header: str = "") -> None:
-    """Write an open polyline as CSV ``x_mm,y_mm``."""
-    pts = points_m * 1e3
-    lines = [f"# {line}" for line in header.splitlines()] + ["x_mm,y_mm"]
-    lines += [f"{x:.6f},{y:.6f}" for x, y in pts.T]
-    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 # --------------------------------------------------------------------------- smoothing
@@ -481,7 +237,7 @@ def turning_angles(points: FloatArray) -> FloatArray:
     """Absolute turning angle (rad) at each vertex of a closed polygon."""
     a = points - np.roll(points, 1, axis=1)
     b = np.roll(points, -1, axis=1) - points
-    return np.abs(np.arctan2(_cross(a, b), np.sum(a * b, axis=0)))
+    return np.abs(np.arctan2(cross(a, b), np.sum(a * b, axis=0)))
 
 
 def smooth_and_resample(contour: LabelledContour, spacing_m: float, smoothing_m: float = 0.0,
@@ -619,24 +375,8 @@ def marching_squares(mask: np.ndarray) -> list[FloatArray]:
     return loops
 
 
-def read_mask(path: str | Path) -> np.ndarray:
-    """A PNG as an integer grey-level image 0–255 (colour images are averaged)."""
-    import matplotlib.image as mpimg
-
-    p = Path(path)
-    try:
-        img = np.asarray(mpimg.imread(p))
-    except (OSError, ValueError, SyntaxError) as err:
-        raise GeometryError(f"cannot read image {p}: {err}") from None
-    if img.ndim == 3:
-        img = img[..., :3].mean(axis=2)
-    if img.dtype.kind == "f":
-        img = img * 255.0
-    return np.rint(img).astype(np.int64)
-
-
 def contour_from_mask(
-    image: np.ndarray | str | Path,
+    image: np.ndarray,
     pixel_size_mm: float,
     velum_level: int = 255,
     attachment_level: int | None = None,
@@ -654,8 +394,8 @@ def contour_from_mask(
 
     Parameters
     ----------
-    image : array or path
-        Grey levels 0–255 (a PNG path is read with :func:`read_mask`).
+    image : (rows, cols) int array
+        Grey levels 0–255 (:func:`airwayfsi.io.inputs.read_mask` reads a PNG).
     pixel_size_mm : float
         Pixel size ``a`` (mm).
     velum_level : int
@@ -670,9 +410,10 @@ def contour_from_mask(
         The pharyngeal wall (m). Without ``airway_points_mm`` the contour outside the
         attachment is split at the tip (the vertex farthest from the attachment's midpoint)
         and the half nearer to this wall (mean distance) is the airway surface.
+    source : str
+        Named in error messages (e.g. the file the image came from).
     """
-    source = str(image) if isinstance(image, str | Path) else source
-    img = read_mask(image) if isinstance(image, str | Path) else np.asarray(image)
+    img = np.asarray(image)
     if not (isinstance(pixel_size_mm, int | float) and pixel_size_mm > 0):
         raise GeometryError(f"{source}: pixel_size_mm must be > 0, got {pixel_size_mm!r}")
     if img.ndim != 2:
@@ -792,8 +533,6 @@ def _automatic_airway(pts: FloatArray, edge_att: np.ndarray, wall: FloatArray,
     half2 = (tip + np.arange((first - tip) % n)) % n  # edges tip → attachment start
     if half1.size == 0 or half2.size == 0:
         raise GeometryError(f"{source}: cannot find the tip of the velum")
-    from .channel import closest_points
-
     d1 = float(np.mean(closest_points(pts[:, half1], wall)[1]))
     d2 = float(np.mean(closest_points(pts[:, half2], wall)[1]))
     flags = np.zeros(n, dtype=bool)

@@ -1,17 +1,27 @@
-"""Finite-element wall: plane-strain linear elasticity (scikit-fem)."""
+"""Finite-element solids: the interface the walls see (:mod:`.base`), the linear plane-strain
+solid (:mod:`.linear`), ordered boundary nodes (:mod:`.boundary`) and the checks of the
+small-deformation assumption (:mod:`.diagnostics`).
 
-from airwayfsi.solid.elasticity import (
-    ElasticMaterial,
-    ElementKind,
-    LinearElasticSolid,
-    SolidState,
-    lame_parameters,
-)
+A new solid is one module here implementing :class:`Solid` (and :class:`LinearSolid` if it is
+linear, so that the walls can build its compliance operator).
+"""
+
+from .base import LinearSolid, PressureFunction, Solid, SolidState
+from .boundary import BoundaryChain, boundary_loop
+from .diagnostics import max_principal_strain, small_deformation_check
+from .linear import ElasticMaterial, ElementKind, LinearElasticSolid, lame_parameters
 
 __all__ = [
+    "BoundaryChain",
     "ElasticMaterial",
     "ElementKind",
     "LinearElasticSolid",
+    "LinearSolid",
+    "PressureFunction",
+    "Solid",
     "SolidState",
+    "boundary_loop",
     "lame_parameters",
+    "max_principal_strain",
+    "small_deformation_check",
 ]

@@ -1,4 +1,4 @@
-r"""Linear elastic wall in plane strain (small deformations, SI units).
+r"""Linear elastic solid in plane strain (small deformations, SI units).
 
 The wall is a 2D cross-section in plane strain.  Stress and strain are
 
@@ -44,7 +44,7 @@ that factorisation.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
@@ -53,6 +53,8 @@ import scipy.sparse as sp
 import skfem
 from scipy.sparse.linalg import SuperLU, splu
 from skfem.helpers import ddot, div, dot, sym_grad
+
+from .base import PressureFunction, SolidState
 
 __all__ = [
     "ElasticMaterial",
@@ -63,7 +65,6 @@ __all__ = [
 ]
 
 ElementKind = Literal["taylor-hood", "p2", "p1"]
-PressureFunction = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 #: Quadrature order of the facet bases used for loads (exact for degree-6 polynomials).
 FACET_INTORDER = 6
@@ -128,23 +129,6 @@ class ElasticMaterial:
     def shear_modulus_Pa(self) -> float:
         """Shear modulus ``mu`` (second Lamé parameter, Pa)."""
         return lame_parameters(self.youngs_modulus_Pa, self.poisson_ratio)[1]
-
-
-@dataclass(frozen=True)
-class SolidState:
-    """Solution of :meth:`LinearElasticSolid.solve`.
-
-    Attributes
-    ----------
-    displacement
-        Dofs of the vector displacement basis ``basis_u`` (m), shape ``(ndofs_u,)``.
-    pressure
-        Dofs of the P1 solid-pressure field ``p = -lambda div u`` (Pa), shape
-        ``(ndofs - ndofs_u,)``; Taylor-Hood only, ``None`` for ``"p1"``/``"p2"``.
-    """
-
-    displacement: np.ndarray
-    pressure: np.ndarray | None
 
 
 # --------------------------------------------------------------------------- weak forms

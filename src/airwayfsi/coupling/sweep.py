@@ -14,16 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .coupling import (
-    ClosureError,
-    CoupledSolution,
-    CouplingError,
-    CouplingSettings,
-    Relaxation,
-    Wall,
-    solve_coupled,
-)
-from .fluid.base import Channel, FloatArray, FluidModel
+from .._types import FloatArray
+from ..errors import ClosureError, CouplingError
+from ..fluid.base import Channel, FluidModel
+from .iteration import CoupledSolution, CouplingSettings, solve_coupled
+from .relaxation import Relaxation
+from .walls import Wall
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,9 @@
 Everything for one result directory is written into a temporary sibling directory, which is
 renamed into place only when complete; on any failure the temporary directory is removed, so a
 result directory either holds a complete result or does not exist.
+
+A case adds its own files through :class:`ExtraFiles` (tables and figures by file name), so
+the writers stay the same for every case.
 """
 
 from __future__ import annotations
@@ -13,22 +16,48 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.figure import Figure
 
-from ._version import __version__
-from .config import Config
-from .coupling import CoupledSolution
-from .errors import ProfileError
-from .fluid.base import FluidSolution
-from .fluid.rnsp import RNSPResult
-from .solid import LinearElasticSolid, SolidState
-from .study import SweepResult
+from .. import plotting
+from .._version import __version__
+from ..config import Config
+from ..coupling import Branch, CoupledSolution, SweepResult
+from ..fluid.base import FluidSolution
+from ..fluid.rnsp import RNSPResult
+from ..solid import Solid, SolidState
+
+
+@dataclass
+class ExtraFiles:
+    """Files a case adds to a result directory, by file name.
+
+    Attributes
+    ----------
+    tables : dict
+        ``name.csv`` → columns (equal-length arrays or lists), written by :func:`write_csv`.
+    figures : dict
+        ``name.png`` → a matplotlib Figure, written (and closed) by :func:`plotting.save`.
+    """
+
+    tables: dict[str, dict[str, Any]] = field(default_factory=dict)
+    figures: dict[str, Figure] = field(default_factory=dict)
+
+
+def write_files(directory: Path, files: ExtraFiles | None) -> None:
+    """Write a case's extra tables and figures into ``directory``."""
+    if files is None:
+        return
+    for name, columns in files.tables.items():
+        write_csv(directory / name, columns)
+    for name, fig in files.figures.items():
+        plotting.save(fig, directory / name)
 
 
 @contextmanager
@@ -150,7 +179,7 @@ def fluid_summary(sol: FluidSolution, extra: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def write_vtu(path: Path, solid: LinearElasticSolid, state: SolidState) -> None:
+def write_vtu(path: Path, solid: Solid, state: SolidState) -> None:
     """Mesh with displacement (m) and solid pressure (Pa) at the vertices, for ParaView.
 
     Quadratic meshes are written as 6-node triangles at their curved geometry nodes, with the
@@ -161,7 +190,7 @@ def write_vtu(path: Path, solid: LinearElasticSolid, state: SolidState) -> None:
 
     mesh = solid.mesh
     u_vert, p_vert = solid.vertex_fields(state)
-    quadratic = hasattr(mesh, "doflocs") and mesh.doflocs.shape[1] > mesh.nvertices
+    quadratic = mesh.doflocs.shape[1] > mesh.nvertices
     if solid.element != "p1" and quadratic:
         b = solid.basis_u
         u = state.displacement
@@ -184,12 +213,10 @@ def write_vtu(path: Path, solid: LinearElasticSolid, state: SolidState) -> None:
 
 
 def write_run(out: str | Path, solution: CoupledSolution, config: Config,
-              solid: LinearElasticSolid | None, state: SolidState | None,
-              extra: dict[str, Any] | None = None,
-              extra_files: Callable[[Path], None] | None = None) -> Path:
-    """Write one coupled steady state: summary.json, profile.csv, config.json, solid.vtu, PNGs."""
-    from . import plotting
-
+              solid: Solid | None, state: SolidState | None,
+              extra: dict[str, Any] | None = None, files: ExtraFiles | None = None) -> Path:
+    """Write one coupled steady state: summary.json, profile.csv, config.json, solid.vtu, PNGs,
+    and the case's extra ``files``."""
     with atomic_directory(out) as tmp:
         write_json(tmp / "summary.json", summary(solution, config, extra))
         write_json(tmp / "config.json", config.model_dump())
@@ -204,8 +231,7 @@ def write_run(out: str | Path, solution: CoupledSolution, config: Config,
         if solution.fluid.wall_shear_lower_Pa is not None:
             plotting.save(plotting.wall_shear_figure(solution.fluid, solution.rigid),
                           tmp / "wall_shear.png")
-        if extra_files is not None:  # case-specific files (e.g. the palate's contour.csv)
-            extra_files(tmp)
+        write_files(tmp, files)  # case-specific files (e.g. the palate's contour.csv)
     return Path(out)
 
 
@@ -224,11 +250,11 @@ def curve_columns(result: SweepResult) -> dict[str, Any]:
 
 
 def write_sweep(out: str | Path, result: SweepResult, config: Config,
-                extra: dict[str, Any] | None = None,
-                extra_files: Callable[[Path], None] | None = None) -> Path:
-    """Write a sweep: curve.csv, summary.json (with failed points), config.json, fig-8/9 PNGs."""
-    from . import plotting
-
+                extra: dict[str, Any] | None = None, files: ExtraFiles | None = None,
+                branch: Branch | None = None) -> Path:
+    """Write a sweep: curve.csv, summary.json (with failed points), config.json, fig-8/9 PNGs,
+    the case's extra ``files``, and a continuation ``branch`` (``branch.csv`` and the
+    ``continuation`` entry of the summary)."""
     with atomic_directory(out) as tmp:
         write_csv(tmp / "curve.csv", curve_columns(result))
         write_json(tmp / "config.json", config.model_dump())
@@ -243,11 +269,13 @@ def write_sweep(out: str | Path, result: SweepResult, config: Config,
             "airwayfsi_version": __version__,
             "config": config.model_dump(),
             **(extra or {}),
+            **({"continuation": branch.summary()} if branch is not None else {}),
         })
         plotting.save(plotting.constriction_figure(result), tmp / "constriction_height.png")
         plotting.save(plotting.flow_rate_figure(result), tmp / "flow_rate.png")
-        if extra_files is not None:
-            extra_files(tmp)
+        write_files(tmp, files)
+        if branch is not None:
+            write_csv(tmp / "branch.csv", branch.columns())
     return Path(out)
 
 
@@ -261,8 +289,6 @@ def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
     (``walls_m``). Figures: p(x) (``pressure.png``); with shear, τ(x) (``wall_shear.png``);
     with an RNS/P march, velocity profiles at a few stations (``velocity.png``).
     """
-    from . import plotting
-
     columns: dict[str, Any] = {"x_m": sol.x_m, "h_m": h_m, "p_Pa": sol.pressure_Pa,
                                **shear_columns(sol)}
     if walls_m is not None:
@@ -280,97 +306,13 @@ def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
     return Path(out)
 
 
-@dataclass(frozen=True)
-class ChannelProfile:
-    """A channel table: stations, gap and, for a two-wall table, both walls (m).
-
-    Attributes
-    ----------
-    x_m, h_m : (n,) arrays
-        Stations (strictly increasing) and gap (> 0).
-    y_lower_m, y_upper_m : (n,) arrays or None
-        The walls of an ``x_m,y_lower_m,y_upper_m`` table (``h = y_upper − y_lower``); None
-        for an ``x_m,h_m`` table.
-    """
-
-    x_m: np.ndarray
-    h_m: np.ndarray
-    y_lower_m: np.ndarray | None = None
-    y_upper_m: np.ndarray | None = None
-
-    @property
-    def walls_m(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """``(y_lower_m, y_upper_m)`` of a two-wall table, else None."""
-        if self.y_lower_m is None or self.y_upper_m is None:
-            return None
-        return self.y_lower_m, self.y_upper_m
-
-
-_GAP_HEADER = ["x_m", "h_m"]
-_WALLS_HEADER = ["x_m", "y_lower_m", "y_upper_m"]
-
-
-def read_channel_profile(path: str | Path) -> ChannelProfile:
-    """Read a channel profile CSV: header ``x_m,h_m`` (the gap) or ``x_m,y_lower_m,y_upper_m``
-    (both walls), all in m; the first row is the inlet.
-
-    Rows must be numeric, x strictly increasing, the gap > 0, at least 3 rows. Blank lines and
-    lines starting with ``#`` are ignored. Raises :class:`ProfileError` naming the line.
-    """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise ProfileError(f"cannot read profile {p}: {err.strerror}") from None
-    rows = [(i + 1, line) for i, line in enumerate(text.splitlines())
-            if line.strip() and not line.lstrip().startswith("#")]
-    if not rows:
-        raise ProfileError(f"{p}: empty profile; expected a header 'x_m,h_m' (or "
-                           "'x_m,y_lower_m,y_upper_m') and data rows")
-    header = [c.strip() for c in rows[0][1].split(",")]
-    if header not in (_GAP_HEADER, _WALLS_HEADER):
-        raise ProfileError(f"{p} line {rows[0][0]}: header must be 'x_m,h_m' or "
-                           f"'x_m,y_lower_m,y_upper_m', got {rows[0][1].strip()!r}")
-    walls = header == _WALLS_HEADER
-    ncol = len(header)
-    names = "x_m, y_lower_m and y_upper_m" if walls else "x_m and h_m"
-    xs: list[float] = []
-    hs: list[float] = []
-    lower: list[float] = []
-    upper: list[float] = []
-    for lineno, line in rows[1:]:
-        cells = [c.strip() for c in line.split(",")]
-        if len(cells) != ncol:
-            raise ProfileError(f"{p} line {lineno}: expected {ncol} columns "
-                               f"({','.join(header)}), got {len(cells)}")
-        try:
-            values = [float(c) for c in cells]
-        except ValueError:
-            raise ProfileError(f"{p} line {lineno}: {names} must be numbers, got "
-                               f"{line.strip()!r}") from None
-        if not all(math.isfinite(v) for v in values):
-            raise ProfileError(f"{p} line {lineno}: {names} must be finite")
-        x = values[0]
-        if walls:
-            h = values[2] - values[1]
-            if h <= 0:
-                raise ProfileError(f"{p} line {lineno}: the gap y_upper_m - y_lower_m must be "
-                                   f"> 0 (m), got {h!r}")
-        else:
-            h = values[1]
-            if h <= 0:
-                raise ProfileError(f"{p} line {lineno}: h_m must be > 0 (m), got {h!r}")
-        if xs and x <= xs[-1]:
-            raise ProfileError(f"{p} line {lineno}: x_m must be strictly increasing, got {x!r} "
-                               f"after {xs[-1]!r}")
-        xs.append(x)
-        hs.append(h)
-        lower.append(values[1])
-        upper.append(values[-1])
-    if len(xs) < 3:
-        raise ProfileError(f"{p}: at least 3 data rows are needed, got {len(xs)}")
-    x_arr, h_arr = np.asarray(xs), np.asarray(hs)
-    if not walls:
-        return ChannelProfile(x_arr, h_arr)
-    return ChannelProfile(x_arr, h_arr, np.asarray(lower), np.asarray(upper))
-
+def write_directory(out: str | Path, tables: dict[str, dict[str, Any]],
+                    documents: dict[str, dict[str, Any]]) -> Path:
+    """Write a result directory of CSV ``tables`` and JSON ``documents`` (by file name),
+    atomically (e.g. a parameter study's ``study.csv``, ``summary.json``, ``config.json``)."""
+    with atomic_directory(out) as tmp:
+        for name, columns in tables.items():
+            write_csv(tmp / name, columns)
+        for name, data in documents.items():
+            write_json(tmp / name, data)
+    return Path(out)

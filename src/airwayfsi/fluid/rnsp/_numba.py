@@ -1,6 +1,6 @@
-"""Numba kernel of the RNS/P march (see :mod:`airwayfsi.fluid.rnsp` for the equations).
+"""Numba kernel of the RNS/P march (see :mod:`airwayfsi.fluid.rnsp.march` for the equations).
 
-The kernel implements exactly the algorithm of ``rnsp._march_numpy``: per station, a damped
+The kernel implements exactly the algorithm of ``march._march_numpy``: per station, a damped
 Newton iteration on the interior velocities ``u_1..u_{N-1}`` and the pressure gradient ``G``,
 with the cross-stream velocity ``W`` carried as an auxiliary unknown so that the Jacobian is
 banded (lower bandwidth 3, upper 2, interleaved ``(u_j, W_j)`` ordering) and bordered by the

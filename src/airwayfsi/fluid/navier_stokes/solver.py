@@ -87,9 +87,9 @@ At the wall points ``(x_m, F1(x_m))`` and ``(x_m, F2(x_m))`` of the given statio
 Pressure-driven flow
 --------------------
 The solver takes the flow rate. :func:`solve_navier_stokes_pressure_drop` finds the flow rate
-of a prescribed pressure drop by a bracketed root find on Q (Brent), re-using one mesh and
-warm-starting every solve from the nearest flow rate already solved; it costs about 3–6 flow
-solves.
+of a prescribed pressure drop by a safeguarded secant iteration on ln Δp(ln Q), re-using one
+mesh and warm-starting every solve from the nearest flow rate already solved; it costs about
+3–6 flow solves.
 
 Accuracy and cost (measured, 2 shared cores)
 --------------------------------------------
@@ -115,7 +115,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
-import scipy.optimize
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
@@ -133,23 +132,19 @@ from skfem import (
 )
 from skfem.helpers import ddot, div, dot, grad, mul
 
-from ..errors import FluidSolveError
-from ._checks import channel_walls as _geometry
-from ._checks import int_in as _int_in
-from ._checks import nonnegative_float as _nonnegative_float
-from ._checks import positive_float as _positive_float
-from ._checks import readonly as _readonly
-from ._checks import zero_crossings as _zero_crossings
-from ._scales import ChannelFlowScales
-
-FloatArray = NDArray[np.float64]
+from ..._types import FloatArray
+from ...constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
+from ...errors import FluidSolveError
+from .._checks import channel_walls as _geometry
+from .._checks import int_in as _int_in
+from .._checks import nonnegative_float as _nonnegative_float
+from .._checks import positive_float as _positive_float
+from .._checks import readonly as _readonly
+from .._checks import zero_crossings as _zero_crossings
+from .._flow_rate import bernoulli_poiseuille_flow_rate, flow_rate_for_pressure_drop
+from .._scales import ChannelFlowScales
 
 WallInterpolation = Literal["cubic", "pchip"]
-
-#: Density of air (kg/m³) used by default.
-AIR_DENSITY_KG_M3 = 1.2
-#: Dynamic viscosity of air (Pa·s) used by default.
-AIR_VISCOSITY_PA_S = 1.8e-5
 
 _INTORDER = 5
 _SLOPE_TOL = 1e-3  # |F'| above which a wall counts as curved/sloped (mesh refinement zone)
@@ -159,8 +154,6 @@ _MAX_VELOCITY_STEP = 2.0  # Newton damping: max|δu| ≤ this (scaled)
 _MAX_CELLS = 2_000_000
 
 __all__ = [
-    "AIR_DENSITY_KG_M3",
-    "AIR_VISCOSITY_PA_S",
     "NavierStokesBracketError",
     "NavierStokesConvergenceError",
     "NavierStokesResult",
@@ -209,11 +202,7 @@ class NavierStokesConvergenceError(FluidSolveError):
 
 
 class NavierStokesBracketError(FluidSolveError):
-    """No flow rate bracketing the requested pressure drop was found."""
-
-
-class _RootFound(Exception):
-    """Internal: stops the root find once the pressure drop is within tolerance."""
+    """The flow-rate root find did not reach the requested pressure drop."""
 
 
 # ----------------------------------------------------------------------------------------
@@ -1009,13 +998,9 @@ def solve_navier_stokes_pressure_drop(
     r"""Solve the channel flow for the flow rate that gives a prescribed pressure drop.
 
     Finds Q with ``Δp(Q) = pressure_drop_Pa``, where ``Δp = p(x0) − p(x_end)`` is the drop
-    of the mean wall pressure (``-result.pressure_Pa[-1]``), by a bracketed root find on Q:
-
-    1. a first estimate from the Bernoulli-plus-Poiseuille model ``Δp ≈ A Q² + B Q`` with
-       ``A = ρ/(2 (w h_min)²)`` (jet from the throat, no recovery) and
-       ``B = 12 μ ∫ dx/(w h³)`` (trapezoid rule on the stations);
-    2. a bracket grown by factors of 1.5 from it;
-    3. Brent's method (:func:`scipy.optimize.brentq`) on ``Δp(Q) − pressure_drop_Pa``.
+    of the mean wall pressure (``-result.pressure_Pa[-1]``), from the Bernoulli-plus-Poiseuille
+    estimate by the safeguarded secant iteration on ``ln Δp`` against ``ln Q`` that the RNS/P
+    solvers use (:mod:`airwayfsi.fluid._flow_rate`).
 
     All evaluations share one mesh (built for the Reynolds number of twice the estimate, which
     matters only through the default outlet length) and are warm-started: each continues in
@@ -1041,7 +1026,7 @@ max_step_halvings
         limits what is reachable):
         ``|Δp(Q) − pressure_drop_Pa| ≤ rtol·pressure_drop_Pa`` on return.
     max_evaluations : int
-        Navier–Stokes solves allowed (bracketing and root find), in [2, 200].
+        Navier–Stokes solves allowed in the root find, in [2, 200].
 
     Returns
     -------
@@ -1053,8 +1038,7 @@ max_step_halvings
     ValueError
         On invalid input.
     NavierStokesBracketError
-        If no bracket is found within ``max_evaluations`` solves or the root find ends above
-        the tolerance.
+        If the root find does not reach the tolerance within ``max_evaluations`` solves.
     NavierStokesConvergenceError
         If Newton's method fails at one of the flow rates tried.
     """
@@ -1072,10 +1056,7 @@ max_step_halvings
     n_eval = _int_in("max_evaluations", max_evaluations, 2, 200)
     x, yl, yu = _geometry(x_m, y_lower_m, y_upper_m)
     nu = mu / rho
-    gap = yu - yl
-    a_coef = 0.5 * rho / (w * float(np.min(gap))) ** 2
-    b_coef = 12.0 * mu * float(np.sum(0.5 * (gap[1:] ** -3 + gap[:-1] ** -3) * np.diff(x))) / w
-    q_est = 2.0 * dp / (b_coef + math.sqrt(b_coef * b_coef + 4.0 * a_coef * dp))
+    q_est = bernoulli_poiseuille_flow_rate(x, yu - yl, w, rho, mu, dp)
     s = _setup(
         x,
         yl,
@@ -1092,16 +1073,8 @@ max_step_halvings
         wall_interpolation=wall_interpolation,
     )
     solved: dict[float, tuple[FloatArray, list[float], list[int]]] = {}
-    dp_of: dict[float, float] = {}
 
-    def evaluate(q: float) -> float:
-        if q in dp_of:
-            return dp_of[q] - dp
-        if len(dp_of) >= n_eval:
-            raise NavierStokesBracketError(
-                f"no flow rate within {n_eval} Navier-Stokes solves gives a pressure drop of "
-                f"{dp:.6g} Pa (tried Q in [{min(dp_of):.6g}, {max(dp_of):.6g}] m^3/s)"
-            )
+    def pressure_drop_of(q: float) -> float:
         re = q / w / nu
         start: list[tuple[float, FloatArray]] = []
         if solved:
@@ -1115,38 +1088,9 @@ max_step_halvings
         sol, done_re, done_it = _continuation(s.problem, re, steps, newton_tol, n_it, n_half, start)
         solved[re] = (sol, done_re, done_it)
         u0 = q / w / s.h0
-        dp_of[q] = rho * u0 * u0 * _pressure_drop_scaled(s, sol)
-        return dp_of[q] - dp
+        return rho * u0 * u0 * _pressure_drop_scaled(s, sol)
 
-    found: list[float] = []
-
-    def f(q: float) -> float:
-        val = evaluate(q)
-        if abs(val) <= rtol * dp:
-            found.append(q)
-            raise _RootFound
-        return val
-
-    try:
-        lo = hi = q_est
-        f_lo = f_hi = f(q_est)
-        while f_lo > 0.0:
-            hi, f_hi = lo, f_lo
-            lo = lo / 1.5
-            f_lo = f(lo)
-        while f_hi < 0.0:
-            lo, f_lo = hi, f_hi
-            hi = hi * 1.5
-            f_hi = f(hi)
-        q_root = float(
-            scipy.optimize.brentq(f, lo, hi, xtol=1e-3 * rtol * lo, rtol=1e-15, maxiter=100)
-        )
-    except _RootFound:
-        q_root = found[-1]
-    if abs(evaluate(q_root)) > rtol * dp:
-        raise NavierStokesBracketError(
-            f"the root find ended at Q = {q_root:.6g} m^3/s with a pressure drop of "
-            f"{dp_of[q_root]:.6g} Pa, not within rtol = {rtol:g} of {dp:.6g} Pa"
-        )
+    q_root, _ = flow_rate_for_pressure_drop(pressure_drop_of, dp, q_est, math.log1p(rtol), n_eval,
+                                            NavierStokesBracketError, "Navier–Stokes")
     sol, done_re, done_it = solved[q_root / w / nu]
     return _result(s, q_root, sol, done_re, done_it)

@@ -17,8 +17,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .config import Config, with_overrides
-from .errors import InputError
+from .._version import __version__
+from ..cases import build_case
+from ..config import Config, config_from_dict, with_overrides
+from ..errors import CouplingError, InputError
 
 RESULT_KEYS = ("constriction_height_m", "constriction_height_rest_m",
                "constriction_height_ratio", "flow_rate_m3_s", "flow_rate_rigid_m3_s",
@@ -43,6 +45,18 @@ class StudyResult:
     points: list[StudyPoint]
     scheduler: str
     seconds: float
+
+    def summary(self, grid: Mapping[str, Sequence[Any]], config: Config) -> dict[str, Any]:
+        """The ``summary.json`` of the study: the grid, the scheduler, the wall time, the
+        failed points with their reasons, and the resolved base configuration."""
+        return {
+            "points": len(self.points), "grid": {k: list(v) for k, v in grid.items()},
+            "scheduler": self.scheduler, "wall_time_s": self.seconds,
+            "converged_points": sum(p.outcome == "converged" for p in self.points),
+            "failed_points": [{"index": p.index, "parameters": p.parameters,
+                               "outcome": p.outcome, "message": p.message}
+                              for p in self.points if p.outcome != "converged"],
+            "airwayfsi_version": __version__, "config": config.model_dump()}
 
     def columns(self) -> dict[str, list[Any]]:
         """Table columns: the parameters, ``outcome``, then the results."""
@@ -72,10 +86,6 @@ def grid_points(grid: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
 
 def run_point(config_data: dict[str, Any], parameters: dict[str, Any], index: int) -> StudyPoint:
     """Solve one point (a top-level function, so Dask can send it to a worker process)."""
-    from .cases import build_case
-    from .config import config_from_dict
-    from .coupling import CouplingError
-
     t0 = time.perf_counter()
     empty: dict[str, float | None] = {k: None for k in RESULT_KEYS}
     try:
@@ -106,10 +116,11 @@ def parameter_study(
     workers: int = 1,
     progress: Callable[[StudyPoint], None] | None = None,
 ) -> StudyResult:
-    """Run the grid; ``workers > 1`` uses a local Dask cluster (the ``study`` extra).
+    """Run the grid; ``workers > 1`` uses a local Dask cluster (``dask[distributed]``, a
+    dependency of the package).
 
-    Raises ``ValueError`` for an empty or malformed grid and ``ImportError`` (with the install
-    command) if Dask is asked for but missing; per-point failures are recorded, not raised.
+    Raises ``ValueError`` for an empty or malformed grid; per-point failures are recorded, not
+    raised.
     """
     combos = grid_points(grid)
     data = base.model_dump()
@@ -122,10 +133,7 @@ def parameter_study(
             if progress:
                 progress(pt)
         return StudyResult(points, "serial", time.perf_counter() - t0)
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError as err:  # pragma: no cover - depends on the environment
-        raise ImportError("workers > 1 needs Dask: pip install 'dask[distributed]'") from err
+    from distributed import Client, LocalCluster, as_completed
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
         futures = [client.submit(run_point, data, params, i, pure=False)

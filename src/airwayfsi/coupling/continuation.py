@@ -23,19 +23,15 @@ known independently.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
+import scipy.sparse as sp
 
-from .coupling.wall import Wall
-from .errors import ContinuationError
-from .fluid.base import (
-    Channel,
-    FloatArray,
-    FluidModel,
-    finite_difference_jacobian,
-    pressure_jacobian,
-)
+from .._types import FloatArray
+from ..errors import ContinuationError
+from ..fluid.base import Channel, FluidModel, exact_pressure_jacobian
+from .walls import Wall
 
 
 class SteadyProblem(Protocol):
@@ -62,10 +58,8 @@ def _pressure_jacobians(fluid: FluidModel, channel: Channel, dp: float, ps: floa
     """``∂p/∂h`` (n, n, dense; exact: central differences where the model has only an
     approximation, since the corrector needs the true Jacobian) and ``∂p/∂λ`` (n,) by central
     differences in Δp."""
-    jac, exact = pressure_jacobian(fluid, channel, dp, ps)
-    if not exact:
-        jac = finite_difference_jacobian(fluid, channel, dp, ps)
-    p_h = jac.toarray() if hasattr(jac, "toarray") else np.asarray(jac)
+    jac = exact_pressure_jacobian(fluid, channel, dp, ps)
+    p_h = jac.toarray() if isinstance(jac, sp.csr_matrix) else np.asarray(jac)
     step = rel_step * max(abs(dp), 1.0)
     p_plus = fluid.solve(channel, dp + step, ps).pressure_Pa
     p_minus = fluid.solve(channel, max(dp - step, 0.0), ps).pressure_Pa
@@ -82,7 +76,7 @@ class LinearWallProblem:
     outlet_pressure_Pa: float = 0.0
 
     def __post_init__(self) -> None:
-        if getattr(self.wall, "compliance", None) is None:
+        if self.wall.compliance is None:
             raise ValueError("continuation needs the wall's compliance matrix")
         self.x_m = self.wall.x_m
         self.h_rest_m = self.wall.h_rest_m
@@ -98,7 +92,7 @@ class LinearWallProblem:
 
     def jacobians(self, d: FloatArray, dp: float) -> tuple[FloatArray, FloatArray]:
         """``(I + C ∂p/∂h, −C ∂p/∂λ)``."""
-        c = np.asarray(getattr(self.wall, "compliance"))  # noqa: B009 - Protocol has no attr
+        c = np.asarray(self.wall.compliance)
         p_h, p_l = _pressure_jacobians(self.fluid, self._channel(d), dp, self.outlet_pressure_Pa)
         return np.eye(d.size) + c @ p_h, -c @ p_l
 
@@ -193,6 +187,22 @@ class Branch:
         q = self.column("flow_rate_m3_s")
         i = int(np.argmax(q))
         return float(q[i]), float(self.points[i].pressure_drop_Pa)
+
+    def columns(self) -> dict[str, FloatArray]:
+        """The branch as a table (``branch.csv``): Δp (Pa), φ (m³/s), h_c (m) and dΔp/ds."""
+        return {"pressure_drop_Pa": self.column("pressure_drop_Pa"),
+                "flow_rate_m3_s": self.column("flow_rate_m3_s"),
+                "constriction_height_m": self.column("constriction_height_m"),
+                "dpressure_ds": np.array([p.tangent_dp for p in self.points], dtype=float)}
+
+    def summary(self) -> dict[str, Any]:
+        """Points traced, why the trace stopped, the folds, and the largest flow rate."""
+        q_max, dp_q_max = self.max_flow_rate
+        return {"points": len(self.points), "stop_reason": self.stop_reason,
+                "folds": [{"pressure_drop_Pa": f.pressure_drop_Pa,
+                           "constriction_height_m": f.constriction_height_m,
+                           "flow_rate_m3_s": f.flow_rate_m3_s} for f in self.folds],
+                "max_flow_rate_m3_s": q_max, "pressure_drop_at_max_flow_Pa": dp_q_max}
 
 
 def _newton_corrector(problem: SteadyProblem, y0: FloatArray, t0: FloatArray, ds: float,

@@ -23,6 +23,7 @@ structure whose coupled steady state with Bernoulli flow is known independently.
 from __future__ import annotations
 
 import hashlib
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, Protocol
@@ -31,16 +32,39 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._types import FloatArray
-from ..solid import LinearElasticSolid, SolidState
+from ..solid import LinearSolid, SolidState
 
 
 class Wall(Protocol):
-    """A deformable wall seen on the fluid grid."""
+    """A deformable wall seen on the fluid grid: what the coupling loop needs.
+
+    Attributes
+    ----------
+    x_m, h_rest_m : (n,) arrays
+        Fluid grid (m) and gap at rest (m).
+    width_m, inlet_height_m : float
+        Span width and inlet height of the channel (m).
+    applies_shear : bool
+        Whether :meth:`displacement` uses the fluid's wall shear (else it is ignored).
+    compliance : (n, n) array or None
+        ``∂d/∂p`` (m/Pa) when the wall has it (linear walls; Newton and continuation need it),
+        else None.
+    """
 
     x_m: FloatArray
     h_rest_m: FloatArray
     width_m: float
     inlet_height_m: float
+
+    @property
+    def applies_shear(self) -> bool:
+        """Whether the wall is loaded by the fluid's wall shear too."""
+        ...
+
+    @property
+    def compliance(self) -> FloatArray | None:
+        """``∂d/∂p`` (m/Pa), shape (n, n), or None."""
+        ...
 
     def displacement(self, pressure_Pa: FloatArray,
                      shear_Pa: FloatArray | None = None) -> FloatArray:
@@ -73,7 +97,10 @@ class WinklerWall:
     inlet_height_m: float
     reference_pressure_Pa: float = 0.0
 
-    applies_shear = False
+    @property
+    def applies_shear(self) -> bool:
+        """Springs carry no shear."""
+        return False
 
     def displacement(self, pressure_Pa: FloatArray,
                      shear_Pa: FloatArray | None = None) -> FloatArray:
@@ -86,22 +113,42 @@ class WinklerWall:
         return -np.eye(self.x_m.size) / self.stiffness_Pa_m
 
 
-class LinearFEWallBase:
-    """What linear finite-element walls share: the compliance matrix and its cache key.
+class LinearFEWall(ABC):
+    """What linear finite-element walls share: the compliance matrix, its cache key, and the
+    full solid state behind a wall pressure. A :class:`Wall`.
 
     Subclasses set ``solid``, ``load_operator`` (ndofs, n), ``sampling`` (n, ndofs_u), ``x_m``,
-    ``operator``, ``solves`` and ``_compliance`` in their constructor.
+    ``h_rest_m``, ``width_m``, ``inlet_height_m``, ``operator``, ``solves`` and ``_compliance``
+    in their constructor, and implement :meth:`displacement` and :meth:`state`.
     """
 
     _key_tag = b"airwayfsi-compliance-v1"
-    solid: LinearElasticSolid
+    solid: LinearSolid
     load_operator: sp.csc_matrix
     sampling: sp.csr_matrix
     x_m: FloatArray
+    h_rest_m: FloatArray
+    width_m: float
+    inlet_height_m: float
     operator: str
     solves: int
     _compliance: FloatArray | None
     _operator_key: str | None = None
+    _applies_shear: bool = False
+
+    @property
+    def applies_shear(self) -> bool:
+        """Whether the wall is loaded by the fluid's wall shear too."""
+        return self._applies_shear
+
+    @abstractmethod
+    def displacement(self, pressure_Pa: FloatArray,
+                     shear_Pa: FloatArray | None = None) -> FloatArray:
+        """Gap reduction ``d`` (m), shape (n,), for the wall pressure (Pa) on the grid."""
+
+    @abstractmethod
+    def state(self, pressure_Pa: FloatArray, shear_Pa: FloatArray | None = None) -> SolidState:
+        """The full solid state (displacement and solid-pressure fields) for a wall load."""
 
     @property
     def compliance(self) -> FloatArray | None:
@@ -122,9 +169,8 @@ class LinearFEWallBase:
         operator (wetted boundary, fluid grid) and the displacement sampling (grid, slopes).
         Computed once per wall (those operators do not change after construction).
         """
-        cached = getattr(self, "_operator_key", None)
-        if cached is not None:
-            return str(cached)
+        if self._operator_key is not None:
+            return self._operator_key
         h = hashlib.sha256(self._key_tag)
         k = self.solid.stiffness.tocsr()
         arrays = [k.data, k.indices, k.indptr, self.solid.dirichlet_dofs]
@@ -143,13 +189,13 @@ class LinearFEWallBase:
         return np.asarray(self.sampling @ u)
 
 
-class FEWall(LinearFEWallBase):
+class FEWall(LinearFEWall):
     """A linear elastic solid whose wetted surface faces a rigid flat wall.
 
     Parameters
     ----------
-    solid : LinearElasticSolid
-        Assembled and factorised solid.
+    solid : LinearSolid
+        Assembled and factorised solid (e.g. :class:`~airwayfsi.solid.LinearElasticSolid`).
     boundary : str
         Name of the wetted boundary of the mesh.
     opposite_wall_y_m : float
@@ -173,7 +219,7 @@ class FEWall(LinearFEWallBase):
 
     def __init__(
         self,
-        solid: LinearElasticSolid,
+        solid: LinearSolid,
         boundary: str,
         opposite_wall_y_m: float,
         slope: Callable[[FloatArray], FloatArray],
@@ -204,7 +250,7 @@ class FEWall(LinearFEWallBase):
         vals = np.concatenate([np.ones(n), -slopes])
         self.sampling = sp.csr_matrix((vals, (rows, cols)), shape=(n, solid.ndofs_u))
         self.load_operator = solid.boundary_pressure_operator(boundary, self.x_m).tocsc()
-        self.applies_shear = shear
+        self._applies_shear = shear
         self.shear_operator = (solid.boundary_shear_operator(boundary, self.x_m).tocsc()
                                if shear else None)
         self._shear_compliance: FloatArray | None = None

@@ -82,11 +82,16 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.interpolate import PchipInterpolator
 
-from ._checks import zero_crossings
-from .base import Channel, FloatArray, FluidSolution
-from .rnsp import (
+from ..._types import FloatArray
+from ...constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
+from .._checks import int_in, zero_crossings
+from .._flow_rate import bernoulli_poiseuille_flow_rate, flow_rate_for_pressure_drop
+from ..base import Channel, FluidSolution, JacobianKind
+from ..bernoulli import Bernoulli
+from .march import (
     Backend,
     InletKind,
     RNSPBracketError,
@@ -164,8 +169,8 @@ class RNSP:
         Evaluations of ``Δp(Q)`` (one march each) allowed in the flow-rate root find, ≥ 4.
     """
 
-    density_kg_m3: float = 1.2
-    viscosity_Pa_s: float = 1.8e-5
+    density_kg_m3: float = AIR_DENSITY_KG_M3
+    viscosity_Pa_s: float = AIR_VISCOSITY_PA_S
     n_eta: int = 100
     eta_clustering: float = 1.5
     inlet: InletKind = "flat"
@@ -185,10 +190,10 @@ class RNSP:
             v = getattr(self, attr)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{attr} must be a finite number > 0, got {v!r}")
-        _check_int("n_eta", self.n_eta, 4, 20000)
-        _check_int("n_x", self.n_x, 20, 100000)
-        _check_int("max_newton_iter", self.max_newton_iter, 1, 10000)
-        _check_int("max_root_iterations", self.max_root_iterations, 4, 10000)
+        int_in("n_eta", self.n_eta, 4, 20000)
+        int_in("n_x", self.n_x, 20, 100000)
+        int_in("max_newton_iter", self.max_newton_iter, 1, 10000)
+        int_in("max_root_iterations", self.max_root_iterations, 4, 10000)
         if not (math.isfinite(self.eta_clustering) and 0.0 <= self.eta_clustering <= 10.0):
             raise ValueError(f"eta_clustering must lie in [0, 10], got {self.eta_clustering!r}")
         if self.inlet not in ("flat", "poiseuille"):
@@ -239,18 +244,23 @@ class RNSP:
     # ------------------------------------------------------------------------------------
     # Public solves
     # ------------------------------------------------------------------------------------
-    def approximate_pressure_jacobian(
+    @property
+    def jacobian_kind(self) -> JacobianKind:
+        """``"approximate"``: :meth:`pressure_jacobian` is Bernoulli's (see there)."""
+        return "approximate"
+
+    def pressure_jacobian(
         self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
-    ) -> object:
-        """A cheap stand-in for ``∂p/∂h`` (Pa/m): the Bernoulli Jacobian with ``c = 1.2``.
+    ) -> FloatArray | sp.csr_matrix:
+        """A cheap stand-in for ``∂p/∂h`` (Pa/m), shape (n, n): the Bernoulli Jacobian with
+        ``c = 1.2``.
 
         RNS/P separates near ``h ≈ 1.2 hc`` on the in-vitro channel, so Bernoulli with that
         coefficient has the right structure (suction growing as the throat closes). The
-        Newton strategy starts from it and corrects it by Broyden updates; an exact Jacobian
+        Newton strategy starts from it and corrects it by Broyden updates; continuation,
+        which needs the true Jacobian, takes central differences instead; an exact Jacobian
         would cost two RNS/P solves per station.
         """
-        from .bernoulli import Bernoulli
-
         return Bernoulli(1.2, self.density_kg_m3, self.viscosity_Pa_s).pressure_jacobian(
             channel, pressure_drop_Pa, outlet_pressure_Pa)
 
@@ -300,67 +310,21 @@ class RNSP:
     # Internals
     # ------------------------------------------------------------------------------------
     def _root(self, ev: _Evaluator, dp: float) -> tuple[float, RNSPResult, int]:
-        """Flow rate with ``|Δp(Q) − Δp| ≤ rtol·Δp``: secant on ln Δp vs ln Q, bracketed."""
-        ch, grid = ev.channel, ev.grid
-        w, rho, mu = ch.width_m, self.density_kg_m3, self.viscosity_Pa_s
-        h_min = float(np.min(grid.h_m))
-        inv_h3 = grid.h_m**-3.0
-        coef_b = 12.0 * mu * float(np.sum(0.5 * np.diff(grid.x_m) * (inv_h3[1:] + inv_h3[:-1]))) / w
-        coef_a = 0.5 * rho / (w * h_min) ** 2
-        q_est = 2.0 * dp / (coef_b + math.sqrt(coef_b * coef_b + 4.0 * coef_a * dp))
-        tol = self.pressure_drop_rtol
-        log_dp = math.log(dp)
-        cache: dict[float, tuple[float, RNSPResult]] = {}
+        """Flow rate with ``|Δp(Q) − Δp| ≤ rtol·Δp``: secant on ln Δp vs ln Q, bracketed
+        (:func:`~airwayfsi.fluid._flow_rate.flow_rate_for_pressure_drop`)."""
+        grid = ev.grid
+        marches: dict[float, RNSPResult] = {}
 
-        def f(lq: float) -> float:
-            if lq not in cache:
-                value, march = ev(math.exp(lq))
-                if not value > 0:
-                    raise RNSPBracketError(
-                        f"RNS/P pressure drop {value!r} Pa is not > 0 at Q = {math.exp(lq)!r} m³/s")
-                cache[lq] = (math.log(value) - log_dp, march)
-            return cache[lq][0]
+        def pressure_drop_of(q: float) -> float:
+            value, marches[q] = ev(q)
+            return value
 
-        lo: tuple[float, float] | None = None  # (ln Q, f) with f < 0
-        hi: tuple[float, float] | None = None  # f > 0
-        x0 = math.log(q_est)
-        f0 = f(x0)
-        x1 = x0 - f0 / 1.8  # Δp ∝ Q^1.8 or so
-        collapsed = False
-        for _ in range(self.max_root_iterations - 1):
-            f1 = f(x1)
-            if abs(f1) <= tol:
-                break
-            for xv, fv in ((x0, f0), (x1, f1)):
-                if fv < 0 and (lo is None or xv > lo[0]):
-                    lo = (xv, fv)
-                if fv > 0 and (hi is None or xv < hi[0]):
-                    hi = (xv, fv)
-            slope = (f1 - f0) / (x1 - x0) if x1 != x0 else 0.0
-            if not (math.isfinite(slope) and slope > 0.2):
-                slope = 1.8
-            step = max(-1.0, min(1.0, -f1 / slope))  # at most a factor e per step
-            x2 = x1 + step
-            if lo is not None and hi is not None:
-                if not lo[0] < x2 < hi[0]:
-                    x2 = 0.5 * (lo[0] + hi[0])
-                if hi[0] - lo[0] <= 8.0 * np.finfo(float).eps * max(1.0, abs(x1)):
-                    collapsed = True
-                    break
-            x0, f0, x1 = x1, f1, x2
-        best = min(cache, key=lambda k: abs(cache[k][0]))
-        err = abs(cache[best][0])
-        if err > tol and collapsed:
-            raise RNSPBracketError(
-                f"Δp(Q) jumps across the imposed Δp = {dp!r} Pa at Q = {math.exp(best)!r} m³/s "
-                f"(|Δp(Q)/Δp − 1| = {err:.3g} on either side; the separation point appears or "
-                "disappears there): no steady state of the model matches this Δp")
-        if err > tol:
-            raise RNSPBracketError(
-                f"RNS/P flow-rate root find did not reach |Δp(Q)/Δp − 1| <= {tol:.3g} in "
-                f"{self.max_root_iterations} marches (best {err:.3g} at Q = "
-                f"{math.exp(best)!r} m³/s)")
-        return math.exp(best), cache[best][1], len(cache)
+        q_est = bernoulli_poiseuille_flow_rate(grid.x_m, grid.h_m, ev.channel.width_m,
+                                               self.density_kg_m3, self.viscosity_Pa_s, dp)
+        q, evaluations = flow_rate_for_pressure_drop(
+            pressure_drop_of, dp, q_est, self.pressure_drop_rtol, self.max_root_iterations,
+            RNSPBracketError, "RNS/P")
+        return q, marches[q], evaluations
 
     def _at_rest(self, channel: Channel, grid: MarchGrid, ps: float) -> FluidSolution:
         n = channel.x_m.size
@@ -544,10 +508,4 @@ class _Evaluator:
             margin = max(8, self.n_full // 20)
             self.n_stop = min(self.n_full, max(i_sep + margin, 3))
         return self.pressure_drop(march), march
-
-
-def _check_int(name: str, value: object, lo: int, hi: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or not (
-            lo <= int(value) <= hi):
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
 

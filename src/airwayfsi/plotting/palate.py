@@ -4,15 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from .coupling import CoupledSolution  # noqa: E402
-from .fluid.base import FloatArray  # noqa: E402
+from .._types import FloatArray
+from ..coupling import CoupledSolution
+from ._common import plt
 
 
 def velum_figure(points_m: FloatArray, shapes: Sequence[tuple[float, FloatArray, FloatArray]],

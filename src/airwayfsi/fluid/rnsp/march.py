@@ -91,36 +91,31 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.lapack import dgbsv as _dgbsv
 
-from ..errors import FluidSolveError
-from ._checks import channel_walls as _geometry
-from ._checks import positive_float as _positive_float
-from ._checks import readonly as _readonly
-from ._checks import zero_crossings as _zero_crossings
-from ._scales import ChannelFlowScales
+from ..._types import FloatArray
+from ...constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
+from ...errors import FluidSolveError
+from .._checks import channel_walls as _geometry
+from .._checks import int_in as _int_in
+from .._checks import positive_float as _positive_float
+from .._checks import readonly as _readonly
+from .._checks import zero_crossings as _zero_crossings
+from .._flow_rate import bernoulli_poiseuille_flow_rate, flow_rate_for_pressure_drop
+from .._scales import ChannelFlowScales
 
-FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
 InletKind = Literal["poiseuille", "flat"]
 Backend = Literal["numba", "numpy"]
 
-#: Density of air (kg/m³) used by default.
-AIR_DENSITY_KG_M3 = 1.2
-#: Dynamic viscosity of air (Pa·s) used by default.
-AIR_VISCOSITY_PA_S = 1.8e-5
-
 _KL = 3  # sub-diagonals of the (u_j, W_j) band matrix
 _KU = 2  # super-diagonals
 _MAX_N_ETA = 20000
 
 __all__ = [
-    "AIR_DENSITY_KG_M3",
-    "AIR_VISCOSITY_PA_S",
     "Backend",
     "InletKind",
     "RNSPBracketError",
@@ -170,7 +165,7 @@ class RNSPConvergenceError(FluidSolveError):
 
 
 class RNSPBracketError(FluidSolveError):
-    """No flow rate bracketing the requested pressure drop was found."""
+    """The flow-rate root find did not reach the requested pressure drop."""
 
 
 @dataclass(frozen=True)
@@ -375,7 +370,7 @@ def _inlet_profile(grid: _EtaGrid, inlet: str) -> tuple[FloatArray, float]:
 
 
 # ----------------------------------------------------------------------------------------
-# NumPy march (same algorithm as _rnsp_numba.march)
+# NumPy march (same algorithm as _numba.march)
 # ----------------------------------------------------------------------------------------
 def _march_numpy(
     xi: FloatArray,
@@ -629,12 +624,12 @@ def solve_rnsp(
     max_du = 0.2
 
     if backend == "numba":
-        from . import _rnsp_numba
+        from . import _numba
 
         u_bar = np.zeros((x.size, grid.eta.size))
         g_bar = np.zeros(x.size)
         its = np.zeros(x.size, dtype=np.int64)
-        status = _rnsp_numba.march(
+        status = _numba.march(
             xi,
             gap,
             grid.h,
@@ -733,15 +728,14 @@ def solve_rnsp_pressure_drop(
     max_newton_iter: int = 50,
     backend: Backend = "numba",
     rtol: float = 1e-10,
-    max_expansions: int = 60,
+    max_evaluations: int = 60,
 ) -> RNSPResult:
     r"""Solve the RNS/P channel flow for the flow rate that gives a prescribed pressure drop.
 
-    Finds Q such that ``Δp(Q) = p(x0) − p(x_end) = pressure_drop_Pa`` with a bracketed scalar
-    root-find: a first estimate from the Bernoulli-plus-Poiseuille model
-    ``Δp ≈ A Q² + B Q`` with ``A = ρ/(2 (w h_min)²)`` (jet from the throat, no recovery) and
-    ``B = 12 μ ∫ dx/(w h³)``, then a bracket grown by factors of 2 around it, then Brent's
-    method (:func:`scipy.optimize.brentq`). Each evaluation is a full :func:`solve_rnsp`.
+    Finds Q such that ``Δp(Q) = p(x0) − p(x_end) = pressure_drop_Pa`` from the
+    Bernoulli-plus-Poiseuille estimate by a safeguarded secant iteration on ``ln Δp`` against
+    ``ln Q`` (:mod:`airwayfsi.fluid._flow_rate`, shared with the coupled RNS/P model and the
+    Navier–Stokes reference). Each evaluation is a full :func:`solve_rnsp`.
 
     Parameters
     ----------
@@ -753,8 +747,8 @@ def solve_rnsp_pressure_drop(
     rtol : float
         Relative tolerance on the pressure drop, in [1e-14, 1e-2]:
         ``|Δp(Q) − Δp| ≤ rtol·Δp`` on return.
-    max_expansions : int
-        Bracket doublings allowed on either side of the estimate, ≥ 1.
+    max_evaluations : int
+        Marches allowed, in [2, 10000].
 
     Returns
     -------
@@ -766,96 +760,30 @@ def solve_rnsp_pressure_drop(
     ValueError
         On invalid input.
     RNSPBracketError
-        If no bracket is found (Δp(Q) − Δp keeps one sign over the scanned range) or the
-        root-find ends above the tolerance.
+        If the root find does not reach the tolerance in ``max_evaluations`` marches, or
+        ``Δp(Q)`` jumps across the imposed value.
     RNSPConvergenceError
         If a march fails at one of the flow rates tried.
     """
     dp = _positive_float("pressure_drop_Pa", pressure_drop_Pa)
     if not (1e-14 <= rtol <= 1e-2):
         raise ValueError(f"rtol must lie in [1e-14, 1e-2], got {rtol!r}")
-    if (
-        isinstance(max_expansions, bool)
-        or not isinstance(max_expansions, int | np.integer)
-        or (max_expansions < 1)
-    ):
-        raise ValueError(f"max_expansions must be an integer >= 1, got {max_expansions!r}")
+    n_eval = _int_in("max_evaluations", max_evaluations, 2, 10000)
     x, yl, yu = _geometry(x_m, y_lower_m, y_upper_m)
     w = _positive_float("width_m", width_m)
     rho = _positive_float("density_kg_m3", density_kg_m3)
     mu = _positive_float("viscosity_Pa_s", viscosity_Pa_s)
+    marches: dict[float, RNSPResult] = {}
 
-    gap = yu - yl
-    inv_h3 = 1.0 / gap**3
-    coef_b = 12.0 * mu * float(np.sum(0.5 * np.diff(x) * (inv_h3[1:] + inv_h3[:-1]))) / w
-    coef_a = 0.5 * rho / (w * float(gap.min())) ** 2
-    q_est = 2.0 * dp / (coef_b + math.sqrt(coef_b * coef_b + 4.0 * coef_a * dp))
+    def pressure_drop_of(q: float) -> float:
+        marches[q] = solve_rnsp(
+            x, yl, yu, q, width_m=w, density_kg_m3=rho, viscosity_Pa_s=mu, inlet=inlet,
+            n_eta=n_eta, eta_clustering=eta_clustering, flare=flare,
+            flare_epsilon=flare_epsilon, newton_tol=newton_tol,
+            max_newton_iter=max_newton_iter, backend=backend)
+        return marches[q].pressure_drop_Pa
 
-    cache: dict[float, RNSPResult] = {}
-
-    def solve(q: float) -> RNSPResult:
-        if q not in cache:
-            cache[q] = solve_rnsp(
-                x,
-                yl,
-                yu,
-                q,
-                width_m=w,
-                density_kg_m3=rho,
-                viscosity_Pa_s=mu,
-                inlet=inlet,
-                n_eta=n_eta,
-                eta_clustering=eta_clustering,
-                flare=flare,
-                flare_epsilon=flare_epsilon,
-                newton_tol=newton_tol,
-                max_newton_iter=max_newton_iter,
-                backend=backend,
-            )
-        return cache[q]
-
-    def residual(q: float) -> float:
-        return solve(q).pressure_drop_Pa - dp
-
-    lo = hi = q_est
-    f_lo = f_hi = residual(q_est)
-    for _ in range(max_expansions):
-        if f_lo < 0.0 < f_hi or f_lo == 0.0 or f_hi == 0.0:
-            break
-        if f_lo > 0.0:  # too much drop even at the low end: go down
-            hi, f_hi = lo, f_lo
-            lo = 0.5 * lo
-            f_lo = residual(lo)
-        else:  # too little drop at the high end: go up
-            lo, f_lo = hi, f_hi
-            hi = 2.0 * hi
-            f_hi = residual(hi)
-    if f_lo == 0.0:
-        return solve(lo)
-    if f_hi == 0.0:
-        return solve(hi)
-    if not (f_lo < 0.0 < f_hi):
-        raise RNSPBracketError(
-            f"no flow rate brackets the pressure drop {dp!r} Pa: Δp(Q) - Δp keeps one sign "
-            f"for Q in [{lo!r}, {hi!r}] m^3/s (estimate {q_est!r} m^3/s, "
-            f"{max_expansions} doublings)"
-        )
-    q_root = scipy.optimize.brentq(
-        residual,
-        lo,
-        hi,
-        xtol=1e-300,
-        rtol=max(0.25 * rtol, 4.0 * np.finfo(float).eps),
-        maxiter=200,
-    )
-    best = min(cache.values(), key=lambda r: abs(r.pressure_drop_Pa - dp))
-    result = solve(float(q_root))
-    if abs(result.pressure_drop_Pa - dp) > abs(best.pressure_drop_Pa - dp):
-        result = best
-    err = abs(result.pressure_drop_Pa - dp)
-    if err > rtol * dp:
-        raise RNSPBracketError(
-            f"pressure-drop root find ended at Q = {result.flow_rate_m3_s!r} m^3/s with "
-            f"|Δp(Q) - Δp| = {err:.3e} Pa > rtol·Δp = {rtol * dp:.3e} Pa"
-        )
-    return result
+    q_est = bernoulli_poiseuille_flow_rate(x, yu - yl, w, rho, mu, dp)
+    q, _ = flow_rate_for_pressure_drop(pressure_drop_of, dp, q_est, math.log1p(rtol), n_eval,
+                                       RNSPBracketError, "RNS/P")
+    return marches[q]

@@ -1,0 +1,47 @@
+"""Ready-made cases: a validated :class:`~airwayfsi.config.Config` → the objects that solve it.
+
+=================  =========================================================================
+``"invitro"``      :mod:`.invitro`: the paper's water-filled latex cylinder in a rigid pipe
+``"palate"``       :mod:`.palate`: the soft palate facing the posterior pharyngeal wall
+=================  =========================================================================
+
+A new case is one module here (a :class:`Case` subclass and its builder) plus one line in
+:data:`BUILDERS`; its parameters are a section of :mod:`airwayfsi.config`. The fluid models,
+the solids and the coupling are not edited.
+"""
+
+from ..config import Config
+from .base import Case, CaseBuilder, coupling_settings, make_cache, make_fluid
+from .invitro import InVitroCase, build_invitro
+from .palate import PalateCase, build_palate
+
+#: The registry: ``config.case`` → builder.
+BUILDERS: dict[str, CaseBuilder] = {
+    "invitro": build_invitro,
+    "palate": build_palate,
+}
+
+
+def build_case(config: Config) -> Case:
+    """Mesh, assemble and factorise the configured case."""
+    try:
+        builder = BUILDERS[config.case]
+    except KeyError:
+        raise ValueError(f"case: unknown case {config.case!r}; available: "
+                         f"{', '.join(sorted(BUILDERS))}") from None
+    return builder(config)
+
+
+__all__ = [
+    "BUILDERS",
+    "Case",
+    "CaseBuilder",
+    "InVitroCase",
+    "PalateCase",
+    "build_case",
+    "build_invitro",
+    "build_palate",
+    "coupling_settings",
+    "make_cache",
+    "make_fluid",
+]

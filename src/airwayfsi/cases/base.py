@@ -1,0 +1,218 @@
+"""What every case shares: the :class:`Case` a builder returns, and configuration → objects.
+
+A case is a meshed, assembled geometry ready to be solved many times: ``build_case(config)``
+(:mod:`airwayfsi.cases`) meshes it, assembles and factorises the solid once, builds the wall
+on the fluid grid (and its compliance operator when it pays) and returns a :class:`Case`;
+:meth:`Case.solve`, :meth:`Case.sweep` and :meth:`Case.trace` reuse all of it. A case adds its
+own summary entries and files through four hooks (:meth:`Case.report`,
+:meth:`Case.sweep_report`, :meth:`Case.files`, :meth:`Case.sweep_files`), which return data,
+never write.
+
+:func:`make_fluid`, :func:`coupling_settings` and :func:`make_cache` turn configuration
+sections into the objects of the lower layers; every case and the command line use them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import skfem
+
+from ..cache import OperatorCache, default_cache_dir
+from ..config import Config, CouplingConfig, FluidConfig
+from ..coupling import (
+    Branch,
+    CoupledSolution,
+    CouplingSettings,
+    LinearFEWall,
+    LinearWallProblem,
+    Relaxation,
+    SweepPoint,
+    SweepResult,
+    make_relaxation,
+    solve_coupled,
+    sweep,
+    trace_branch,
+)
+from ..fluid import RNSP, Bernoulli, FluidModel
+from ..io.results import ExtraFiles
+from ..solid import LinearElasticSolid, SolidState
+
+
+def make_fluid(f: FluidConfig) -> FluidModel:
+    """The fluid model named in a ``[fluid]`` section."""
+    if f.model == "bernoulli":
+        return Bernoulli(separation_coefficient=f.separation_coefficient,
+                         density_kg_m3=f.density_kg_m3, viscosity_Pa_s=f.viscosity_Pa_s,
+                         viscous_loss=f.viscous_loss)
+    if f.model == "rnsp":
+        return RNSP(density_kg_m3=f.density_kg_m3, viscosity_Pa_s=f.viscosity_Pa_s,
+                    n_eta=f.rnsp_n_eta, eta_clustering=f.rnsp_eta_clustering,
+                    inlet=f.rnsp_inlet, start_ratio=f.rnsp_start_ratio,
+                    downstream=f.rnsp_downstream, n_x=f.rnsp_n_x, backend=f.rnsp_backend,
+                    pressure_drop_rtol=f.rnsp_pressure_tolerance,
+                    newton_tol=f.rnsp_newton_tolerance)
+    raise ValueError(f"fluid.model: unknown model {f.model!r}")
+
+
+def coupling_settings(c: CouplingConfig) -> CouplingSettings:
+    """Tolerances and iteration limit of a ``[coupling]`` section."""
+    return CouplingSettings(tolerance_displacement=c.tolerance_displacement,
+                            tolerance_flow_rate=c.tolerance_flow_rate,
+                            max_iterations=c.max_iterations)
+
+
+def make_cache(c: CouplingConfig) -> OperatorCache | None:
+    """The operator cache of a ``[coupling]`` section (None when disabled)."""
+    if not c.cache or c.operator == "direct":
+        return None
+    return OperatorCache(Path(c.cache_dir) if c.cache_dir else default_cache_dir())
+
+
+@dataclass
+class Case:
+    """A meshed, assembled case ready to be solved many times.
+
+    Attributes
+    ----------
+    config : Config
+        The resolved configuration.
+    geometry : object
+        The case's geometry (:class:`~airwayfsi.geometry.InVitroGeometry`,
+        :class:`~airwayfsi.geometry.palate.PalateGeometry`, …).
+    mesh : skfem.MeshTri2
+        Curved quadratic mesh with named boundaries.
+    solid : LinearElasticSolid
+        Factorised solid.
+    wall : LinearFEWall
+        The wall on the fluid grid.
+    fluid : FluidModel
+        The fluid model.
+    setup_seconds : dict
+        Wall time of meshing, assembly/factorisation and the compliance operator (s).
+    cache : OperatorCache or None
+        Where compliance operators are kept between runs.
+    """
+
+    config: Config
+    geometry: Any
+    mesh: skfem.Mesh
+    solid: LinearElasticSolid
+    wall: LinearFEWall
+    fluid: FluidModel
+    setup_seconds: dict[str, float] = field(default_factory=dict)
+    cache: OperatorCache | None = None
+
+    # ------------------------------------------------------------------ solving
+
+    def relaxation(self) -> Relaxation:
+        """A fresh update strategy as configured (Broyden-corrected Newton when the fluid
+        model's Jacobian is only approximate)."""
+        c = self.config.coupling
+        return make_relaxation(c.strategy, c.relaxation, c.iqn_reuse,
+                               broyden=self.fluid.jacobian_kind == "approximate")
+
+    def prepare(self) -> None:
+        """Load or build what the configuration asks for up front.
+
+        ``operator = "compliance"`` (or the Newton strategy) builds the compliance matrix now;
+        ``"auto"`` takes it now only if the cache already holds it (a cheap file read), and
+        otherwise leaves it to a sweep that needs many solves.
+        """
+        c = self.config.coupling
+        cached = (c.operator == "auto" and self.cache is not None
+                  and self.cache.path(self.wall.operator_key()).exists())
+        if c.operator == "compliance" or c.strategy == "newton" or cached:
+            self.ensure_compliance()
+
+    def ensure_compliance(self) -> None:
+        """Give the wall its compliance matrix: from the cache if there, else built (and stored).
+
+        Does nothing with ``coupling.operator = "direct"``.
+        """
+        if self.wall.compliance is not None or self.config.coupling.operator == "direct":
+            return
+        t0 = time.perf_counter()
+        key = self.wall.operator_key() if self.cache is not None else ""
+        matrix = self.cache.load(key, self.wall.x_m.size) if self.cache is not None else None
+        if matrix is None:
+            matrix = self.wall.compliance_matrix()
+            if self.cache is not None:
+                self.cache.store(key, matrix)
+        self.wall.set_compliance(matrix)
+        self.setup_seconds["compliance"] = time.perf_counter() - t0
+
+    def solve(self, pressure_drop_Pa: float | None = None,
+              initial_displacement_m: np.ndarray | None = None) -> CoupledSolution:
+        """Coupled steady state at ``pressure_drop_Pa`` (default: the configured Δp)."""
+        dp = self.config.fluid.pressure_drop_Pa if pressure_drop_Pa is None else pressure_drop_Pa
+        if self.config.coupling.strategy == "newton":
+            self.ensure_compliance()
+        return solve_coupled(self.wall, self.fluid, dp, self.config.fluid.outlet_pressure_Pa,
+                             coupling_settings(self.config.coupling), self.relaxation(),
+                             initial_displacement_m)
+
+    def sweep(self, pressure_drops_Pa: Sequence[float] | np.ndarray,
+              progress: Callable[[SweepPoint], None] | None = None) -> SweepResult:
+        """The coupled steady state at each Δp, in order (see :func:`airwayfsi.coupling.sweep`)."""
+        self.prepare_sweep(len(pressure_drops_Pa))
+        strategy = self.relaxation()  # one object, so IQN-ILS can reuse earlier points' columns
+        return sweep(self.wall, self.fluid, pressure_drops_Pa,
+                     self.config.fluid.outlet_pressure_Pa,
+                     coupling_settings(self.config.coupling), lambda: strategy, progress)
+
+    def prepare_sweep(self, points: int) -> None:
+        """Build (or load) the compliance matrix when a sweep of ``points`` Δp values will need
+        more sparse solves (≈ 8 per point) than building it costs (one per grid node), or when
+        the strategy is Newton."""
+        if 8 * points > self.wall.x_m.size or self.config.coupling.strategy == "newton":
+            self.ensure_compliance()
+
+    def trace(self, start: CoupledSolution, steps: int = 40, step: float = 0.1,
+              stop_below_Pa: float = 0.0) -> Branch:
+        """Follow the branch of steady states from ``start`` by pseudo-arclength continuation
+        (through folds, where a Δp sweep stalls); see :mod:`airwayfsi.coupling.continuation`.
+
+        Scales: the start's largest gap reduction (at least 1 % of the rest gap) and its Δp.
+        """
+        self.ensure_compliance()
+        problem = LinearWallProblem(self.wall, self.fluid, self.config.fluid.outlet_pressure_Pa)
+        d_scale = max(float(np.max(np.abs(start.displacement_m))),
+                      0.01 * float(np.min(self.wall.h_rest_m)))
+        return trace_branch(problem, start.displacement_m, start.pressure_drop_Pa, step, steps,
+                            displacement_scale_m=d_scale,
+                            pressure_scale_Pa=max(start.pressure_drop_Pa, 1.0),
+                            stop_below_Pa=stop_below_Pa)
+
+    def solid_state(self, solution: CoupledSolution) -> SolidState:
+        """Full displacement and solid-pressure fields of a converged solution."""
+        shear = solution.fluid.wall_shear_lower_Pa if self.wall.applies_shear else None
+        return self.wall.state(solution.fluid.pressure_Pa, shear)
+
+    # ------------------------------------------------------------------ case hooks
+
+    def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
+        """Case-specific ``summary.json`` entries of a run (``"warnings"``: messages for the
+        user); none by default."""
+        return {}
+
+    def sweep_report(self, result: SweepResult) -> dict[str, Any]:
+        """Case-specific ``summary.json`` entries of a sweep; none by default."""
+        return {}
+
+    def files(self, solution: CoupledSolution, state: SolidState) -> ExtraFiles | None:
+        """Case-specific files of a run (tables and figures); none by default."""
+        return None
+
+    def sweep_files(self, result: SweepResult) -> ExtraFiles | None:
+        """Case-specific files of a sweep; none by default."""
+        return None
+
+
+#: A case builder: a validated configuration → a prepared :class:`Case`.
+CaseBuilder = Callable[[Config], Case]

@@ -1,0 +1,51 @@
+"""The in-vitro case (``case = "invitro"``): a cylinder resting on the lower wall of a rigid
+pipe, its upper half wetted, its lower half clamped in a rigid cradle (model-defaults §1).
+
+Pipeline: :class:`~airwayfsi.geometry.InVitroGeometry` → gmsh mesh refined at the cylinder's
+top (:func:`~airwayfsi.geometry.mesh_invitro`) → Taylor–Hood solid clamped on ``clamped`` →
+:class:`~airwayfsi.coupling.FEWall` on the wetted nodes with ``|x| ≤ fluid_extent·R``, under the
+flat upper wall at ``H0 = 2R + hc``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+from ..config import Config
+from ..coupling import FEWall
+from ..geometry import InVitroGeometry, mesh_invitro
+from ..solid import ElasticMaterial, LinearElasticSolid
+from .base import Case, make_cache, make_fluid
+
+
+@dataclass
+class InVitroCase(Case):
+    """The in-vitro case; ``geometry`` is an :class:`~airwayfsi.geometry.InVitroGeometry`."""
+
+    geometry: InVitroGeometry
+
+
+def build_invitro(config: Config) -> InVitroCase:
+    """Mesh the cylinder, assemble the solid and the wall under the flat upper wall."""
+    g = config.geometry
+    geometry = InVitroGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m)
+    t0 = time.perf_counter()
+    mesh = mesh_invitro(geometry, config.mesh.size_min_m, config.mesh.size_max_m,
+                        config.mesh.refine_distance_m)
+    t1 = time.perf_counter()
+    material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
+    solid = LinearElasticSolid(mesh, material, clamped=["clamped"],
+                               element=config.material.element, lazy=True)
+    t2 = time.perf_counter()
+    xf = config.mesh.fluid_extent * geometry.radius_m
+    operator: Literal["auto", "direct"] = (
+        "direct" if config.coupling.operator == "direct" else "auto")
+    wall = FEWall(solid, "wetted", geometry.channel_height_m, geometry.wall_slope, (-xf, xf),
+                  geometry.width_m, geometry.channel_height_m, operator,
+                  shear=config.fluid.apply_wall_shear)
+    case = InVitroCase(config, geometry, mesh, solid, wall, make_fluid(config.fluid),
+                       {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling))
+    case.prepare()
+    return case

@@ -1,0 +1,237 @@
+r"""The soft-palate case (``case = "palate"``): configuration → geometry → mesh → curved wall.
+
+Pipeline (section ``[palate]``):
+
+1. the velum contour: the packaged default (:mod:`airwayfsi.geometry.palate`), a labelled
+   polyline or a PNG mask (read by :mod:`airwayfsi.io.inputs`; a mask's contour is extracted by
+   :func:`~airwayfsi.geometry.contour.contour_from_mask`); the posterior pharyngeal wall, an
+   open polyline;
+2. the contour is smoothed and resampled at half the finest mesh size
+   (:func:`~airwayfsi.geometry.contour.smooth_and_resample`);
+3. the pharyngeal wall is checked (it must not cross the velum) and translated so that the
+   minimum gap at rest is ``palate.gap_m`` (``place_pharynx``), first on the resampled contour
+   (to place the mesh refinement at the constriction), then exactly on the mesh's stations;
+4. gmsh meshes the contour (:func:`~airwayfsi.geometry.mesh.mesh_contour`), refined around the
+   constriction; the root (``attached``) is clamped;
+5. :class:`~airwayfsi.coupling.CurvedWall` defines ``s``, ``h(s)`` and the load; the ``other``
+   faces carry ``p_ref`` (``palate.reference_pressure_Pa``, default ps).
+
+After a solve, :meth:`PalateCase.report` checks the small-deformation assumption
+(:func:`~airwayfsi.solid.small_deformation_check`): the largest displacement relative to the
+local thickness (:func:`~airwayfsi.geometry.polygon.local_thickness`) and the largest principal
+strain; above ``palate.max_displacement_ratio`` or ``palate.max_strain`` the summary carries a
+warning (printed by the command line).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._types import FloatArray
+from ..config import Config
+from ..coupling import CoupledSolution, CurvedWall, SweepResult
+from ..errors import ConfigError, GeometryError
+from ..geometry.channel import check_no_crossing, curved_channel, place_opposite_wall
+from ..geometry.contour import LabelledContour, contour_from_mask, smooth_and_resample
+from ..geometry.mesh import mesh_contour
+from ..geometry.palate import DATA_DIR, DEFAULT_PHARYNX_FILE, DEFAULT_VELUM_FILE, PalateGeometry
+from ..geometry.polygon import local_thickness
+from ..io.inputs import read_contour, read_mask, read_polyline
+from ..io.results import ExtraFiles
+from ..plotting import velum_figure
+from ..solid import (
+    BoundaryChain,
+    ElasticMaterial,
+    LinearElasticSolid,
+    SolidState,
+    boundary_loop,
+    small_deformation_check,
+)
+from .base import Case, make_cache, make_fluid
+
+
+def _upstream_point(contour: LabelledContour, flow: str) -> FloatArray:
+    root = contour.run_points("attached").mean(axis=1)
+    if flow == "inspiration":
+        return np.asarray(root)
+    air = contour.run_points("airway")
+    ends = [air[:, 0], air[:, -1]]
+    return np.asarray(max(ends, key=lambda p: float(np.hypot(*(p - root)))))
+
+
+def _ordered_airway(contour: LabelledContour, upstream: FloatArray) -> FloatArray:
+    air = contour.run_points("airway")
+    if np.hypot(*(air[:, -1] - upstream)) < np.hypot(*(air[:, 0] - upstream)):
+        air = air[:, ::-1]
+    return np.asarray(air)
+
+
+def load_palate_geometry(config: Config) -> PalateGeometry:
+    """Read, validate, smooth and place the configured velum and pharyngeal wall."""
+    pc = config.palate
+    pharynx_path = Path(pc.pharynx_file) if pc.pharynx_file else DATA_DIR / DEFAULT_PHARYNX_FILE
+    pharynx = read_polyline(pharynx_path)
+    corner: float | None = pc.corner_angle_deg
+    if pc.source == "mask":
+        assert pc.pixel_size_mm is not None  # checked by the config
+        raw = contour_from_mask(read_mask(pc.velum_file), pc.pixel_size_mm, pc.velum_level,
+                                pc.attachment_level, pc.attachment_points_mm,
+                                pc.airway_points_mm, opposite_wall_m=pharynx,
+                                source=str(pc.velum_file))
+        smoothing_mm = pc.pixel_size_mm if pc.smoothing_mm is None else pc.smoothing_mm
+        corner = None  # pixel steps are not corners; the root's ends are
+        source = f"mask {pc.velum_file}"
+    else:
+        path = Path(pc.velum_file) if pc.source == "polyline" else DATA_DIR / DEFAULT_VELUM_FILE
+        raw = read_contour(path)
+        smoothing_mm = 0.0 if pc.smoothing_mm is None else pc.smoothing_mm
+        source = f"polyline {path}" if pc.source == "polyline" else "default velum"
+    contour = smooth_and_resample(raw, 0.5 * config.mesh.size_min_m, smoothing_mm * 1e-3, corner)
+    check_no_crossing(pharynx, contour.points_m, str(pharynx_path))
+    upstream = _upstream_point(contour, pc.flow)
+    air = _ordered_airway(contour, upstream)
+    translation = np.zeros(2)
+    notes = list(contour.notes)
+    if pc.place_pharynx:
+        pharynx, translation = place_opposite_wall(air, pharynx, pc.gap_m)
+        check_no_crossing(pharynx, contour.points_m, f"{pharynx_path} (placed at the gap "
+                          f"{pc.gap_m:g} m)")
+        notes.append(f"pharyngeal wall translated by ({translation[0] * 1e3:.4g}, "
+                     f"{translation[1] * 1e3:.4g}) mm to give the gap {pc.gap_m * 1e3:g} mm")
+    channel = curved_channel(air, pharynx, contour.points_m, source="palate channel")
+    return PalateGeometry(contour, raw, pharynx, translation, upstream, channel, pc.width_m,
+                          source, notes)
+
+
+@dataclass
+class PalateCase(Case):
+    """The soft-palate case (see the module docstring)."""
+
+    geometry: PalateGeometry
+    wall: CurvedWall
+
+    def deformation_check(self, state: SolidState) -> dict[str, Any]:
+        """:func:`~airwayfsi.solid.small_deformation_check` with the configured thresholds."""
+        pc = self.config.palate
+        contour = self.geometry.contour.points_m
+        return small_deformation_check(self.solid, state.displacement, contour,
+                                       local_thickness(contour), pc.max_displacement_ratio,
+                                       pc.max_strain, "palate.max_displacement_ratio",
+                                       "palate.max_strain")
+
+    def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
+        """Summary entries: the geometry, the small-deformation check and its warnings."""
+        g = self.geometry
+        w = self.wall
+        check = self.deformation_check(state)
+        i = int(np.argmin(w.h_rest_m))
+        return {
+            "palate": {
+                "source": g.source,
+                "gap_rest_m": float(np.min(w.h_rest_m)),
+                "constriction_wall_point_m": [float(v) for v in w.channel.wall_points_m[:, i]],
+                "channel_length_m": float(w.x_m[-1]),
+                "inlet_height_m": w.inlet_height_m,
+                "width_m": w.width_m,
+                "reference_pressure_Pa": w.reference_pressure_Pa,
+                "pharynx_translation_m": [float(v) for v in g.translation_m],
+                "contour_vertices": g.contour.n,
+                "notes": g.notes,
+            },
+            "small_deformation": {k: v for k, v in check.items() if k != "warnings"},
+            "warnings": check["warnings"],
+        }
+
+    def sweep_report(self, result: SweepResult) -> dict[str, Any]:
+        """The small-deformation check at the largest converged Δp of a sweep."""
+        last = next((p for p in reversed(result.points) if p.solution is not None), None)
+        if last is None or last.solution is None:
+            return {}
+        check = self.deformation_check(self.solid_state(last.solution))
+        return {"small_deformation": {"pressure_drop_Pa": last.pressure_drop_Pa,
+                                      **{k: v for k, v in check.items() if k != "warnings"}},
+                "warnings": [f"at Δp = {last.pressure_drop_Pa:g} Pa: {m}"
+                             for m in check["warnings"]]}
+
+    def files(self, solution: CoupledSolution, state: SolidState) -> ExtraFiles:
+        """``contour.csv`` (rest and deformed boundary), ``channel.csv`` and ``velum.png``."""
+        pts, dx, dy, labels = boundary_loop(self.solid)
+        u = state.displacement
+        w = self.wall
+        ch = w.channel
+        return ExtraFiles(
+            tables={
+                "contour.csv": {
+                    "x_m": pts[0], "y_m": pts[1], "ux_m": u[dx], "uy_m": u[dy],
+                    "x_deformed_m": pts[0] + u[dx], "y_deformed_m": pts[1] + u[dy],
+                    "boundary": labels},
+                "channel.csv": {
+                    "s_m": w.x_m, "x_wall_m": ch.wall_points_m[0],
+                    "y_wall_m": ch.wall_points_m[1], "x_pharynx_m": ch.opposite_points_m[0],
+                    "y_pharynx_m": ch.opposite_points_m[1], "h_rest_m": w.h_rest_m,
+                    "h_m": solution.gap_m, "d_m": solution.displacement_m,
+                    "p_Pa": solution.fluid.pressure_Pa,
+                    "p_rigid_Pa": solution.rigid.pressure_Pa}},
+            figures={"velum.png": velum_figure(pts, [(solution.pressure_drop_Pa, u[dx], u[dy])],
+                                               self.geometry.pharynx_m, solution)})
+
+    def sweep_files(self, result: SweepResult) -> ExtraFiles | None:
+        """``velum.png``: the velum at rest and at up to four converged Δp of the sweep."""
+        done = [p for p in result.points if p.solution is not None and p.pressure_drop_Pa > 0]
+        if not done:
+            return None
+        picks = sorted({int(round(k)) for k in np.linspace(0, len(done) - 1, min(4, len(done)))})
+        pts, dx, dy, _ = boundary_loop(self.solid)
+        shapes = []
+        for k in picks:
+            p = done[k]
+            assert p.solution is not None
+            u = self.solid_state(p.solution).displacement
+            shapes.append((p.pressure_drop_Pa, u[dx], u[dy]))
+        return ExtraFiles(figures={"velum.png": velum_figure(pts, shapes, self.geometry.pharynx_m,
+                                                             None)})
+
+
+def build_palate(config: Config) -> PalateCase:
+    """Read and place the geometry, mesh it, assemble the solid and the curved wall."""
+    if config.material.element == "p1":
+        raise ConfigError("material.element: the palate case needs quadratic elements "
+                          "('taylor-hood' or 'p2'), got 'p1'")
+    pc = config.palate
+    t0 = time.perf_counter()
+    geom = load_palate_geometry(config)
+    i = geom.channel.constriction_index
+    refine = (float(geom.channel.wall_points_m[0, i]), float(geom.channel.wall_points_m[1, i]))
+    mesh = mesh_contour(geom.contour, config.mesh.size_min_m, config.mesh.size_max_m, refine,
+                        config.mesh.refine_distance_m)
+    t1 = time.perf_counter()
+    material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
+    solid = LinearElasticSolid(mesh, material, clamped=["attached"],
+                               element=config.material.element, lazy=True)
+    pharynx = geom.pharynx_m
+    if pc.place_pharynx:  # exactly on the mesh's stations
+        chain = BoundaryChain(solid, "airway", geom.upstream_point_m)
+        pharynx, shift = place_opposite_wall(chain.points_m, pharynx, pc.gap_m)
+        check_no_crossing(pharynx, geom.contour.points_m, "pharyngeal wall")
+        geom = PalateGeometry(geom.contour, geom.raw_contour, pharynx,
+                              geom.translation_m + shift, geom.upstream_point_m, geom.channel,
+                              geom.width_m, geom.source, geom.notes)
+    p_ref = (config.fluid.outlet_pressure_Pa if pc.reference_pressure_Pa is None
+             else pc.reference_pressure_Pa)
+    others = [b for b in (mesh.boundaries or {}) if b == "other"]
+    try:
+        wall = CurvedWall(solid, "airway", pharynx, geom.upstream_point_m, pc.width_m,
+                          pc.inlet_height_m, p_ref, others, geom.contour.points_m,
+                          "direct" if config.coupling.operator == "direct" else "auto")
+    except ValueError as err:
+        raise GeometryError(f"palate: {err}") from None
+    t2 = time.perf_counter()
+    case = PalateCase(config, geom, mesh, solid, wall, make_fluid(config.fluid),
+                      {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling))
+    case.prepare()
+    return case

@@ -1,0 +1,53 @@
+"""Files in and out, at the edge of the package.
+
+* :mod:`.inputs`: the input files — channel profiles, labelled contours, polylines, masks
+  (and the packaged default velum's files);
+* :mod:`.results`: result directories, written atomically — summary.json, config.json, CSV
+  tables, solid.vtu (ParaView) and the figures.
+"""
+
+from .inputs import (
+    ChannelProfile,
+    read_channel_profile,
+    read_contour,
+    read_mask,
+    read_polyline,
+    write_contour_csv,
+    write_default_palate_data,
+    write_polyline_csv,
+)
+from .results import (
+    ExtraFiles,
+    atomic_directory,
+    curve_columns,
+    write_csv,
+    write_directory,
+    write_files,
+    write_fluid,
+    write_json,
+    write_run,
+    write_sweep,
+    write_vtu,
+)
+
+__all__ = [
+    "ChannelProfile",
+    "ExtraFiles",
+    "atomic_directory",
+    "curve_columns",
+    "read_channel_profile",
+    "read_contour",
+    "read_mask",
+    "read_polyline",
+    "write_contour_csv",
+    "write_csv",
+    "write_default_palate_data",
+    "write_directory",
+    "write_files",
+    "write_fluid",
+    "write_json",
+    "write_polyline_csv",
+    "write_run",
+    "write_sweep",
+    "write_vtu",
+]

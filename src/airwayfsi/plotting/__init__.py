@@ -1,0 +1,38 @@
+"""Figures. Each function takes results (arrays, solutions, sweeps) and returns a matplotlib
+Figure; none solves anything, none shows anything (the Agg backend). :func:`save` writes a PNG.
+
+=====================  =========================================================
+:mod:`.coupled`        one coupled steady state: wall, pressure
+:mod:`.fluid`          a fluid solution: pressure and gap, wall shear, velocity profiles
+:mod:`.sweep`          a Δp sweep: the paper's figures 8 and 9
+:mod:`.invitro`        the cylinder at rest and deformed (figures 6 and 7)
+:mod:`.palate`         the velum at rest and deformed (figure 10)
+:mod:`.sensitivity`    the reproduction's sensitivity panel
+=====================  =========================================================
+
+A new family of figures is one module here.
+"""
+
+from ._common import MODEL_LABELS, save
+from .coupled import pressure_figure, wall_figure
+from .fluid import fluid_figure, velocity_profiles_figure, wall_shear_figure
+from .invitro import cylinder_figure
+from .palate import velum_figure
+from .sensitivity import sensitivity_figure
+from .sweep import constriction_comparison_figure, constriction_figure, flow_rate_figure
+
+__all__ = [
+    "MODEL_LABELS",
+    "constriction_comparison_figure",
+    "constriction_figure",
+    "cylinder_figure",
+    "flow_rate_figure",
+    "fluid_figure",
+    "pressure_figure",
+    "save",
+    "sensitivity_figure",
+    "velocity_profiles_figure",
+    "velum_figure",
+    "wall_figure",
+    "wall_shear_figure",
+]

@@ -1,0 +1,63 @@
+"""Figures of a Δp sweep: the paper's figures 8 (constriction height) and 9 (flow rate)."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..coupling import SweepResult
+from ._common import MODEL_LABELS, plt
+
+
+def constriction_figure(result: SweepResult) -> Figure:
+    """Normalised constriction height h_c / h_c,rest vs Δp (the paper's figure 8)."""
+    dp = result.column("pressure_drop_Pa")
+    ratio = result.column("constriction_height_ratio")
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    models = {pt.solution.fluid.model for pt in result.points if pt.solution is not None}
+    name = models.pop() if len(models) == 1 else "bernoulli"
+    ax.plot(dp, ratio, "b-o", ms=3, label=MODEL_LABELS.get(name, name))
+    ax.set_xlabel("Δp (Pa)")
+    ax.set_ylabel("h_c / h_c,rest")
+    ax.set_title("Normalised constriction height")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def flow_rate_figure(result: SweepResult, title: str = "Flow rate vs pressure drop") -> Figure:
+    """Flow rate vs Δp, rigid (dashed) and deformable (solid) walls (the paper's figure 9)."""
+    dp = result.column("pressure_drop_Pa")
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    ax.plot(dp, result.column("flow_rate_rigid_m3_s") * 1e3, "k--", label="rigid")
+    ax.plot(dp, result.column("flow_rate_m3_s") * 1e3, "b-", label="deformable")
+    ax.set_xlabel("Δp (Pa)")
+    ax.set_ylabel("φ (L/s)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def constriction_comparison_figure(bernoulli: SweepResult, rnsp: SweepResult) -> Figure:
+    """The paper's figure 8: h_c / h_c,rest vs Δp, Bernoulli (blue) and RNS/P (magenta)."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    for result, style, label in ((bernoulli, "b-o", "Bernoulli"), (rnsp, "m-s", "RNS/P")):
+        ax.plot(result.column("pressure_drop_Pa"), result.column("constriction_height_ratio"),
+                style, ms=3, label=label)
+    # the narrowings 1 − h_c/h_c,rest at the Δp both sweeps share, as a ratio
+    dp_b, dp_r = bernoulli.column("pressure_drop_Pa"), rnsp.column("pressure_drop_Pa")
+    common = np.intersect1d(dp_b, dp_r)
+    n_b = 1 - bernoulli.column("constriction_height_ratio")[np.isin(dp_b, common)]
+    n_r = 1 - rnsp.column("constriction_height_ratio")[np.isin(dp_r, common)]
+    ok = np.isfinite(n_b) & np.isfinite(n_r) & (n_b > 0)
+    if np.any(ok):
+        ratio = n_r[ok] / n_b[ok]
+        ax.text(0.03, 0.05, f"narrowing RNS/P / Bernoulli: {ratio.min():.4f}–{ratio.max():.4f}",
+                transform=ax.transAxes, fontsize=8)
+    ax.set_xlabel("Δp (Pa)")
+    ax.set_ylabel("h_c / h_c,rest")
+    ax.set_title("Normalised constriction height, Bernoulli and RNS/P")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig

@@ -1,0 +1,132 @@
+"""Reproduce the paper's section 3: every case, figure and claim, with a report a reader checks.
+
+``reproduce(out, settings)`` runs
+
+* the in-vitro case at Table 1 with Bernoulli: the rest and deformed cylinder (figs 6–7), the
+  normalised constriction height vs Δp (fig. 8), flow rate vs Δp for rigid and deformable
+  walls (fig. 9); with RNS/P too when that model is available (fig. 8, second curve);
+* the soft palate at Table 1 (fig. 10 and its flow-limitation curve) when that case is
+  available;
+* a sensitivity panel at Table 1's Δp: E, hc and c varied one at a time;
+
+checks each qualitative claim of the paper's sections 3–4 from the computed numbers, and writes
+``report.md``, a self-contained ``report.html``, the figures (PNG) and the data behind every
+figure (CSV), plus ``numbers.json`` (the key numbers, for regression tests). Everything is
+deterministic. Progress is reported through a callback.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import plotting
+from ..config import config_from_dict
+from ..errors import AirwayFSIError
+from ..io.results import atomic_directory, curve_columns, write_csv, write_files, write_json
+from .claims import Claim, check_claims
+from .report import key_numbers, markdown, to_html, versions
+from .runs import CaseRun, ReproduceSettings, run_case, sensitivity
+
+__all__ = ["CaseRun", "Claim", "ReproduceSettings", "reproduce"]
+
+
+def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
+              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run everything and write the report into ``out`` (atomically); returns the key numbers.
+
+    A case whose solve fails (an :class:`~airwayfsi.errors.AirwayFSIError`: no convergence, a
+    fluid-model failure) is listed under "Not run" with the reason; the rest goes on.
+    """
+    settings = settings or ReproduceSettings()
+    say = progress or (lambda _msg: None)
+    t_start = time.perf_counter()
+    base = {"mesh": dict(settings.mesh)} if settings.mesh else {}
+    runs: dict[str, CaseRun] = {}
+    skipped: list[str] = []
+    cfg_b = config_from_dict(base)
+    runs["in-vitro, Bernoulli"] = run_case("in-vitro, Bernoulli", cfg_b, settings, say)
+    optional = []
+    if settings.rnsp:
+        optional.append(("in-vitro, RNS/P", {**base, "fluid": {"model": "rnsp"}}))
+    if settings.palate:
+        optional.append(("soft palate, Bernoulli", {"case": "palate"}))
+    for label, data in optional:
+        try:
+            runs[label] = run_case(label, config_from_dict(data), settings, say)
+        except AirwayFSIError as err:  # reported in the report, not hidden
+            skipped.append(f"{label}: failed ({type(err).__name__}: {err})")
+    sens = sensitivity(cfg_b, settings, say)
+    claims = check_claims(runs)
+    numbers = key_numbers(runs, sens)
+    say("writing the report")
+    with atomic_directory(out) as tmp:
+        figs = _figures(runs, sens, tmp)
+        elapsed = time.perf_counter() - t_start
+        meta = {"run_time_s": elapsed, "versions": versions(), "skipped": skipped}
+        write_json(tmp / "numbers.json", {**numbers, "claims": [c.__dict__ for c in claims]})
+        md = markdown(runs, claims, sens, figs, meta)
+        (tmp / "report.md").write_text(md, encoding="utf-8")
+        (tmp / "report.html").write_text(to_html(md, tmp, figs), encoding="utf-8")
+    return {**numbers, "claims": claims, "skipped": skipped}
+
+
+def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]],
+             tmp: Path) -> list[tuple[str, str]]:
+    """Write every figure and the CSV behind it into ``tmp``; returns ``(file, caption)``."""
+    figs: list[tuple[str, str]] = []
+    bern = runs["in-vitro, Bernoulli"]
+    state = bern.case.solid_state(bern.table1)
+    umax = float(np.max(np.abs(state.displacement)))
+    target = 0.1 * bern.config.geometry.radius_m / umax  # largest displacement → 0.1 R
+    decade = 10 ** np.floor(np.log10(target))
+    mag = float(max(m * decade for m in (1, 2, 5) if m * decade <= target))
+    mesh = bern.case.mesh
+    vertices = mesh.p[:, : mesh.nvertices]
+    u_vertices, _ = bern.case.solid.vertex_fields(state)
+    g = bern.config.geometry
+    height = 2 * g.radius_m + g.gap_m
+    plotting.save(plotting.cylinder_figure(vertices, mesh.t, g.radius_m, height),
+                  tmp / "fig6_invitro_rest.png")
+    plotting.save(plotting.cylinder_figure(vertices, mesh.t, g.radius_m, height, u_vertices, mag,
+                                           bern.table1.pressure_drop_Pa),
+                  tmp / "fig7_invitro_deformed.png")
+    figs += [("fig6_invitro_rest.png", "In-vitro cylinder at rest (paper fig. 6)"),
+             ("fig7_invitro_deformed.png", f"Deformed at Table 1 (fig. 7), displacement "
+              f"× {mag:g}")]
+    rnsp = runs.get("in-vitro, RNS/P")
+    plotting.save(plotting.constriction_comparison_figure(bern.sweep, rnsp.sweep) if rnsp
+                  else plotting.constriction_figure(bern.sweep),
+                  tmp / "fig8_constriction_height.png")
+    figs.append(("fig8_constriction_height.png", "Normalised constriction height vs Δp "
+                 "(paper fig. 8)"))
+    plotting.save(plotting.flow_rate_figure(bern.sweep, "In-vitro flow rate (paper fig. 9)"),
+                  tmp / "fig9_flow_rate.png")
+    figs.append(("fig9_flow_rate.png", "Flow rate vs Δp, rigid (dashed) and deformable "
+                 "(solid) walls (paper fig. 9)"))
+    for label, run in runs.items():
+        slug = label.replace(", ", "_").replace(" ", "-").replace("/", "").lower()
+        write_csv(tmp / f"curve_{slug}.csv", curve_columns(run.sweep))
+        write_csv(tmp / f"profile_{slug}.csv", {
+            "x_m": run.table1.x_m, "h_rest_m": run.table1.h_rest_m,
+            "h_m": run.table1.gap_m, "p_Pa": run.table1.fluid.pressure_Pa})
+    if "soft palate, Bernoulli" in runs:
+        pal = runs["soft palate, Bernoulli"]
+        plotting.save(plotting.flow_rate_figure(pal.sweep, "Soft palate flow rate"),
+                      tmp / "palate_flow_rate.png")
+        figs.append(("palate_flow_rate.png", "Soft palate: flow rate vs Δp"))
+        sub = tmp / "palate_table1"
+        sub.mkdir()
+        write_files(sub, pal.case.files(pal.table1, pal.case.solid_state(pal.table1)))
+        if (sub / "velum.png").is_file():
+            figs.append(("palate_table1/velum.png", "Velum at rest and deformed at Table 1, "
+                         "with the posterior pharyngeal wall (paper fig. 10; data: "
+                         "palate_table1/contour.csv, channel.csv)"))
+    write_csv(tmp / "sensitivity.csv", {k: [r[k] for r in sens] for k in sens[0]})
+    plotting.save(plotting.sensitivity_figure(sens), tmp / "sensitivity.png")
+    figs.append(("sensitivity.png", "Sensitivity of the in-vitro result to E, hc and c"))
+    return figs

@@ -1,0 +1,211 @@
+"""The reproduction's report: Table 1 against the values used, the assumptions, the claims,
+the results, the sensitivity, the figures, mesh and solver details, versions — as Markdown and
+as a self-contained HTML page (figures embedded), and the key numbers (``numbers.json``)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import platform
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._version import __version__
+from .claims import Claim
+from .runs import CaseRun
+
+PAPER_TABLE1 = {
+    "in-vitro": {"pressure_drop_Pa": 600.0, "separation_coefficient": 1.05,
+                 "constriction_height_m": 1.1e-3, "youngs_modulus_Pa": 8e5,
+                 "poisson_ratio": 0.499},
+    "soft palate": {"pressure_drop_Pa": 70.0, "separation_coefficient": 1.2,
+                    "constriction_height_m": 8.5e-3, "youngs_modulus_Pa": 5e4,
+                    "poisson_ratio": 0.499},
+}
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "airwayfsi": __version__}
+    for pkg in ("numpy", "scipy", "scikit-fem", "gmsh", "meshio", "matplotlib", "pydantic",
+                "numba"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def assumptions(runs: dict[str, CaseRun]) -> list[tuple[str, str, str]]:
+    rows: list[tuple[str, str, str]] = []
+    for label, run in runs.items():
+        c = run.config
+        if c.case == "invitro":
+            g = c.geometry
+            rows += [
+                (label, "cylinder radius R", f"{g.radius_m * 1e3:g} mm (assumed)"),
+                (label, "channel width w", f"{g.width_m * 1e3:g} mm (assumed, square pipe)"),
+                (label, "upper wall", "rigid, flat, at 2R + hc = "
+                 f"{(2 * g.radius_m + g.gap_m) * 1e3:g} mm (assumed)"),
+                (label, "support", "lower half of the cylinder clamped (assumed rigid cradle)"),
+            ]
+        if c.case == "palate":
+            pc = c.palate
+            rows += [
+                (label, "velum", "synthetic default shape (model-defaults §2; the paper's "
+                 "traced contour is not published)" if pc.source == "default" else
+                 f"{pc.source}: {pc.velum_file}"),
+                (label, "minimum gap at rest hc", f"{pc.gap_m * 1e3:g} mm (pharyngeal wall "
+                 f"{'placed to give it' if pc.place_pharynx else 'as given'})"),
+                (label, "channel width w", f"{pc.width_m * 1e3:g} mm (assumed)"),
+                (label, "inlet area A0", "w × gap at the first station" if pc.inlet_height_m
+                 is None else f"w × {pc.inlet_height_m * 1e3:g} mm"),
+                (label, "other faces", "reference pressure "
+                 f"{'ps' if pc.reference_pressure_Pa is None else pc.reference_pressure_Pa}"),
+                (label, "support", "root (attached to the hard palate) clamped"),
+            ]
+        rows += [
+            (label, "material", f"linear elastic, E = {c.material.youngs_modulus_Pa:g} Pa, "
+             f"ν = {c.material.poisson_ratio:g}, plane strain, small deformations"),
+            (label, "elements", f"{c.material.element}, curved 6-node triangles, "
+             f"{run.case.mesh.nelements} elements, {run.case.solid.ndofs} dofs"),
+            (label, "fluid grid", f"{run.case.wall.x_m.size} stations on the wetted surface"),
+            (label, "air", f"ρ = {c.fluid.density_kg_m3:g} kg/m³, μ = {c.fluid.viscosity_Pa_s:g}"
+             " Pa·s (assumed)"),
+            (label, "outlet pressure ps", f"{c.fluid.outlet_pressure_Pa:g} Pa (gauge)"),
+            (label, "coupling", f"{c.coupling.strategy}, tolerance "
+             f"{c.coupling.tolerance_displacement:g} on the displacement change"),
+        ]
+    rows.append(("all", "further choices", "see docs/assumptions.md"))
+    return rows
+
+
+def key_numbers(runs: dict[str, CaseRun], sens: list[dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for label, run in runs.items():
+        s = run.table1
+        out[label] = {
+            "pressure_drop_Pa": s.pressure_drop_Pa,
+            "constriction_height_m": s.constriction_height_m,
+            "constriction_height_rest_m": s.constriction_height_rest_m,
+            "constriction_height_ratio": s.constriction_height_m / s.constriction_height_rest_m,
+            "flow_rate_m3_s": s.fluid.flow_rate_m3_s,
+            "flow_rate_rigid_m3_s": s.rigid.flow_rate_m3_s,
+            "separation_x_m": s.fluid.separation_x_m,
+            "iterations": s.iterations,
+            "sweep_max_ratio_drop": float(1 - np.nanmin(run.sweep.column(
+                "constriction_height_ratio"))),
+        }
+    out["sensitivity"] = [{k: r[k] for k in ("parameter", "value", "constriction_height_ratio",
+                                             "flow_rate_m3_s")} for r in sens]
+    return out
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str, Any]],
+              figs: list[tuple[str, str]], meta: dict[str, Any]) -> str:
+    parts = ["# Reproduction of Chouly et al., *Reproduction of hypopnea phenomenon using a "
+             "physical and numerical model*, section 3", "",
+             f"airwayfsi {__version__}; run time {meta['run_time_s']:.1f} s.", ""]
+    parts += ["## Table 1: the paper's parameters and the values used", ""]
+    rows = []
+    for case_name, vals in PAPER_TABLE1.items():
+        run = next((r for k, r in runs.items() if k.startswith(case_name)), None)
+        if run is None:
+            continue
+        c = run.config
+        used = {"pressure_drop_Pa": c.fluid.pressure_drop_Pa,
+                "separation_coefficient": c.fluid.separation_coefficient,
+                "constriction_height_m": run.table1.constriction_height_rest_m,
+                "youngs_modulus_Pa": c.material.youngs_modulus_Pa,
+                "poisson_ratio": c.material.poisson_ratio}
+        for k, v in vals.items():
+            rows.append([case_name, k, f"{v:g}", f"{used[k]:g}"])
+    parts += [_table(["case", "parameter", "paper", "used"], rows), ""]
+    parts += ["## Assumptions", "", _table(["case", "quantity", "value"],
+                                           [list(r) for r in assumptions(runs)]), ""]
+    parts += ["## Claims of the paper, checked", ""]
+    parts += [_table(["claim", "verdict", "numbers"],
+                     [[c.statement, "**holds**" if c.holds else "**does not hold**", c.evidence]
+                      for c in claims]), ""]
+    parts += ["## Results at Table 1", ""]
+    res_rows = []
+    for label, run in runs.items():
+        s = run.table1
+        res_rows.append([label, f"{s.pressure_drop_Pa:g}", f"{s.constriction_height_rest_m:.6e}",
+                         f"{s.constriction_height_m:.6e}",
+                         f"{(1 - s.constriction_height_m / s.constriction_height_rest_m) * 100:.4f}"
+                         ,
+                         f"{s.rigid.flow_rate_m3_s:.6e}", f"{s.fluid.flow_rate_m3_s:.6e}",
+                         str(s.iterations), f"{run.seconds:.2f}"])
+    parts += [_table(["case", "Δp (Pa)", "h_c rest (m)", "h_c (m)", "narrowing (%)",
+                      "φ rigid (m³/s)", "φ (m³/s)", "iterations", "time (s)"], res_rows), ""]
+    parts += ["## Sensitivity (in-vitro, Δp = 600 Pa)", "",
+              "The effective stiffness of a water-filled latex tube is uncertain (published "
+              "effective moduli are tens of kPa, far below the latex's 8e5 Pa), so E is varied "
+              "over two decades; hc and c one at a time.", ""]
+    parts += [_table(["parameter", "value", "outcome", "h_c/h_c,rest", "φ (m³/s)",
+                      "φ rigid (m³/s)"],
+                     [[r["parameter"], f"{r['value']:g}", r["outcome"],
+                       f"{r['constriction_height_ratio']:.6f}", f"{r['flow_rate_m3_s']:.6e}",
+                       f"{r['flow_rate_rigid_m3_s']:.6e}"] for r in sens]), ""]
+    parts += ["## Figures", ""]
+    for name, caption in figs:
+        parts += [f"![{caption}]({name})", "", f"*{caption}* (data: CSV files alongside)", ""]
+    parts += ["## Mesh, grids and solver", ""]
+    for label, run in runs.items():
+        parts.append(f"- {label}: {run.case.mesh.nelements} elements, "
+                     f"{run.case.solid.ndofs} dofs, {run.case.wall.x_m.size} fluid stations; "
+                     f"sweep {len(run.sweep.points)} points, "
+                     f"{sum(p.iterations for p in run.sweep.points)} coupling iterations")
+    if meta["skipped"]:
+        parts += ["", "## Not run", ""] + [f"- {s}" for s in meta["skipped"]]
+    parts += ["", "## Versions", "", _table(["package", "version"],
+                                            [[k, v] for k, v in meta["versions"].items()]), ""]
+    return "\n".join(parts) + "\n"
+
+
+def to_html(md: str, folder: Path, figs: list[tuple[str, str]]) -> str:
+    """A self-contained HTML page: the markdown's tables and text, figures embedded."""
+    body: list[str] = []
+    in_table = False
+    for line in md.splitlines():
+        if line.startswith("|"):
+            cells = [html.escape(c.strip()).replace("**", "") for c in line.strip("|").split("|")]
+            if set(line.replace("|", "").strip()) <= {"-"}:
+                continue
+            if not in_table:
+                body.append("<table>")
+                in_table = True
+                body.append("<tr>" + "".join(f"<th>{c}</th>" for c in cells) + "</tr>")
+            else:
+                body.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+            continue
+        if in_table:
+            body.append("</table>")
+            in_table = False
+        if line.startswith("!["):
+            name = line[line.rindex("](") + 2: line.rindex(")")]
+            data = base64.b64encode((folder / name).read_bytes()).decode()
+            body.append(f'<img src="data:image/png;base64,{data}" style="max-width:100%">')
+        elif line.startswith("# "):
+            body.append(f"<h1>{html.escape(line[2:])}</h1>")
+        elif line.startswith("## "):
+            body.append(f"<h2>{html.escape(line[3:])}</h2>")
+        elif line.startswith("- "):
+            body.append(f"<li>{html.escape(line[2:])}</li>")
+        elif line.strip():
+            body.append(f"<p>{html.escape(line).replace('*', '')}</p>")
+    if in_table:
+        body.append("</table>")
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:"
+             "collapse}td,th{border:1px solid #aaa;padding:3px 6px;font-size:90%}")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>airwayfsi reproduction"
+            f"</title><style>{style}</style></head><body>{''.join(body)}</body></html>\n")

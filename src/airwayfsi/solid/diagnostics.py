@@ -1,0 +1,96 @@
+"""Checks of a solution against the assumptions of the solid model (pure: arrays in, numbers out).
+
+The linear solid assumes small deformations. :func:`small_deformation_check` measures how far
+a solution is from that: the largest displacement relative to the local thickness of the body
+and the largest principal strain ``ε = ½(∇u + ∇uᵀ)`` at the quadrature points, each against a
+threshold, with a message for every threshold exceeded.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._types import FloatArray
+from .base import Solid
+
+
+def max_principal_strain(solid: Solid, displacement: FloatArray) -> float:
+    """Largest absolute principal strain at the quadrature points (-)."""
+    g = np.asarray(solid.basis_u.interpolate(displacement).grad)  # (2, 2, nel, nq)
+    exx, eyy = g[0, 0], g[1, 1]
+    exy = 0.5 * (g[0, 1] + g[1, 0])
+    c = 0.5 * (exx + eyy)
+    r = np.sqrt((0.5 * (exx - eyy)) ** 2 + exy**2)
+    return float(np.max(np.maximum(np.abs(c + r), np.abs(c - r))))
+
+
+def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_points_m: FloatArray,
+                            thickness_m: FloatArray, max_ratio: float, max_strain: float,
+                            ratio_setting: str = "max_displacement_ratio",
+                            strain_setting: str = "max_strain") -> dict[str, Any]:
+    """Displacement relative to the local thickness and the largest strain, with warnings.
+
+    Parameters
+    ----------
+    solid : Solid
+        The solid (its boundary nodes are checked).
+    displacement : (ndofs_u,) array
+        Displacement dofs (m).
+    thickness_points_m : (2, k) array
+        Points of the contour (m) where the local thickness is known, e.g. its vertices.
+    thickness_m : (k,) array
+        The local thickness there (m), e.g.
+        :func:`airwayfsi.geometry.polygon.local_thickness`; each boundary node takes that of the
+        nearest point.
+    max_ratio, max_strain : float
+        Thresholds of ``|u| / thickness`` and of the largest principal strain (-).
+    ratio_setting, strain_setting : str
+        The configuration keys of the thresholds, named in the warnings.
+
+    Returns
+    -------
+    dict
+        ``max_displacement_m``, ``max_displacement_over_thickness``, ``thickness_there_m``,
+        ``location_m``, ``max_principal_strain``, the thresholds, and ``warnings`` (messages).
+    """
+    b = solid.basis_u
+    u = np.asarray(displacement)
+    mag = np.hypot(u[b.nodal_dofs[0]], u[b.nodal_dofs[1]])
+    if b.facet_dofs.size:
+        mag = np.concatenate([mag, np.hypot(u[b.facet_dofs[0]], u[b.facet_dofs[1]])])
+    pts_t = np.asarray(thickness_points_m)
+    thick = np.asarray(thickness_m)
+    ratio_best, where = 0.0, np.zeros(2)
+    thickness_there = float("nan")
+    for name in (solid.mesh.boundaries or {}):
+        pts, dx, dy = solid.boundary_nodes(name)
+        um = np.hypot(u[dx], u[dy])
+        k = np.argmin((pts[0][:, None] - pts_t[0][None, :]) ** 2
+                      + (pts[1][:, None] - pts_t[1][None, :]) ** 2, axis=1)
+        ratio = um / thick[k]
+        i = int(np.argmax(ratio))
+        if ratio[i] > ratio_best:
+            ratio_best, where, thickness_there = float(ratio[i]), pts[:, i], float(thick[k[i]])
+    strain = max_principal_strain(solid, u)
+    warnings = []
+    if ratio_best > max_ratio:
+        warnings.append(
+            f"small-deformation assumption: the wall moves by {ratio_best:.3g} of its local "
+            f"thickness ({thickness_there * 1e3:.3g} mm) at ({where[0] * 1e3:.4g}, "
+            f"{where[1] * 1e3:.4g}) mm, above the threshold {max_ratio:g} "
+            f"({ratio_setting}); linear kinematics may be inaccurate")
+    if strain > max_strain:
+        warnings.append(f"small-deformation assumption: the largest principal strain is "
+                        f"{strain:.3g}, above the threshold {max_strain:g} ({strain_setting})")
+    return {
+        "max_displacement_m": float(np.max(mag)),
+        "max_displacement_over_thickness": ratio_best,
+        "thickness_there_m": thickness_there,
+        "location_m": [float(where[0]), float(where[1])],
+        "max_principal_strain": strain,
+        "threshold_displacement_over_thickness": max_ratio,
+        "threshold_strain": max_strain,
+        "warnings": warnings,
+    }

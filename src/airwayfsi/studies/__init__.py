@@ -1,0 +1,13 @@
+"""Studies: many cases, each built from a configuration, run serially or on Dask.
+
+* :mod:`.grid`: :func:`parameter_study`, the coupled steady state over every combination of a
+  grid of configuration values (serial, or a local Dask cluster).
+
+The pressure sweep of one case is :meth:`airwayfsi.Case.sweep` (:mod:`airwayfsi.coupling.sweep`):
+it reuses one assembled case, so it sits below the cases.
+"""
+
+from .grid import RESULT_KEYS, StudyPoint, StudyResult, grid_points, parameter_study, run_point
+
+__all__ = ["RESULT_KEYS", "StudyPoint", "StudyResult", "grid_points", "parameter_study",
+           "run_point"]

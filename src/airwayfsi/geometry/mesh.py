@@ -15,6 +15,8 @@ on the true curve, so the P2 geometry is curved.
 from __future__ import annotations
 
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import skfem
@@ -61,6 +63,24 @@ def _quadratic_mesh(nodes: np.ndarray, tri6: np.ndarray) -> skfem.MeshTri2:
         key = (min(a, b), max(a, b))
         doflocs[:, fdofs[f]] = nodes[:, mid[key]]
     return skfem.MeshTri2(np.ascontiguousarray(doflocs), np.ascontiguousarray(m2.t), sort_t=False)
+
+
+@contextmanager
+def _gmsh_model(name: str, size_min_m: float, size_max_m: float) -> Iterator[None]:
+    """A fresh gmsh model (under the lock: gmsh keeps global state), finalized on exit."""
+    import gmsh
+
+    if not 0 < size_min_m <= size_max_m:
+        raise ValueError(
+            f"mesh sizes must satisfy 0 < size_min_m <= size_max_m, got {size_min_m}, {size_max_m}")
+    with _GMSH_LOCK:
+        gmsh.initialize(interruptible=False)
+        try:
+            gmsh.option.setNumber("General.Terminal", 0)
+            gmsh.model.add(name)
+            yield
+        finally:
+            gmsh.finalize()
 
 
 def _read_triangles6() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -136,33 +156,24 @@ def mesh_invitro(
     """
     import gmsh
 
-    if not 0 < size_min_m <= size_max_m:
-        raise ValueError(
-            f"mesh sizes must satisfy 0 < size_min_m <= size_max_m, got {size_min_m}, {size_max_m}")
     r = geometry.radius_m
     cx, cy = geometry.centre_m
-    with _GMSH_LOCK:
-        gmsh.initialize(interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            gmsh.model.add("invitro")
-            geo = gmsh.model.geo
-            c = geo.addPoint(cx, cy, 0)
-            pts = [geo.addPoint(cx + r * np.cos(a), cy + r * np.sin(a), 0)
-                   for a in (0.0, 0.5 * np.pi, np.pi, 1.5 * np.pi)]
-            top = pts[1]
-            arcs = [geo.addCircleArc(pts[i], c, pts[(i + 1) % 4]) for i in range(4)]
-            loop = geo.addCurveLoop(arcs)
-            surf = geo.addPlaneSurface([loop])
-            geo.synchronize()
-            gmsh.model.addPhysicalGroup(1, arcs[:2], name="wetted")
-            gmsh.model.addPhysicalGroup(1, arcs[2:], name="clamped")
-            gmsh.model.addPhysicalGroup(2, [surf], name="solid")
-            refine_around_point(top, size_min_m, size_max_m, refine_distance_m)
-            generate_quadratic()
-            nodes, tri6, _ = _read_triangles6()
-        finally:
-            gmsh.finalize()
+    with _gmsh_model("invitro", size_min_m, size_max_m):
+        geo = gmsh.model.geo
+        c = geo.addPoint(cx, cy, 0)
+        pts = [geo.addPoint(cx + r * np.cos(a), cy + r * np.sin(a), 0)
+               for a in (0.0, 0.5 * np.pi, np.pi, 1.5 * np.pi)]
+        top = pts[1]
+        arcs = [geo.addCircleArc(pts[i], c, pts[(i + 1) % 4]) for i in range(4)]
+        loop = geo.addCurveLoop(arcs)
+        surf = geo.addPlaneSurface([loop])
+        geo.synchronize()
+        gmsh.model.addPhysicalGroup(1, arcs[:2], name="wetted")
+        gmsh.model.addPhysicalGroup(1, arcs[2:], name="clamped")
+        gmsh.model.addPhysicalGroup(2, [surf], name="solid")
+        refine_around_point(top, size_min_m, size_max_m, refine_distance_m)
+        generate_quadratic()
+        nodes, tri6, _ = _read_triangles6()
     mesh = _quadratic_mesh(nodes, tri6)
     ymid = cy
     return mesh.with_boundaries(
@@ -198,52 +209,43 @@ def mesh_contour(
     """
     import gmsh
 
-    if not 0 < size_min_m <= size_max_m:
-        raise ValueError(
-            f"mesh sizes must satisfy 0 < size_min_m <= size_max_m, got {size_min_m}, {size_max_m}")
     pts = contour.points_m
     n = contour.n
     breaks = sorted(set(contour.corners) | set(contour.label_changes()))
     if not breaks:
         breaks = [0]
-    with _GMSH_LOCK:
-        gmsh.initialize(interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            gmsh.model.add("contour")
-            geo = gmsh.model.geo
-            tags = [geo.addPoint(float(pts[0, i]), float(pts[1, i]), 0.0) for i in range(n)]
-            curves: dict[str, list[int]] = {}
-            loop: list[int] = []
-            for a, b in zip(breaks, breaks[1:] + [breaks[0] + n], strict=True):
-                idx = [tags[k % n] for k in range(a, b + 1)]
-                c = geo.addLine(idx[0], idx[1]) if len(idx) == 2 else geo.addSpline(idx)
-                loop.append(c)
-                curves.setdefault(contour.labels[a % n], []).append(c)
-            surf = geo.addPlaneSurface([geo.addCurveLoop(loop)])
+    with _gmsh_model("contour", size_min_m, size_max_m):
+        geo = gmsh.model.geo
+        tags = [geo.addPoint(float(pts[0, i]), float(pts[1, i]), 0.0) for i in range(n)]
+        curves: dict[str, list[int]] = {}
+        loop: list[int] = []
+        for a, b in zip(breaks, breaks[1:] + [breaks[0] + n], strict=True):
+            idx = [tags[k % n] for k in range(a, b + 1)]
+            c = geo.addLine(idx[0], idx[1]) if len(idx) == 2 else geo.addSpline(idx)
+            loop.append(c)
+            curves.setdefault(contour.labels[a % n], []).append(c)
+        surf = geo.addPlaneSurface([geo.addCurveLoop(loop)])
+        geo.synchronize()
+        groups = {name: gmsh.model.addPhysicalGroup(1, cs, name=name)
+                  for name, cs in curves.items()}
+        gmsh.model.addPhysicalGroup(2, [surf], name="solid")
+        if refine_point_m is None or refine_distance_m <= 0 or size_min_m == size_max_m:
+            gmsh.option.setNumber("Mesh.MeshSizeMin", size_min_m)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", size_min_m)
+        else:
+            centre = geo.addPoint(float(refine_point_m[0]), float(refine_point_m[1]), 0.0)
             geo.synchronize()
-            groups = {name: gmsh.model.addPhysicalGroup(1, cs, name=name)
-                      for name, cs in curves.items()}
-            gmsh.model.addPhysicalGroup(2, [surf], name="solid")
-            if refine_point_m is None or refine_distance_m <= 0 or size_min_m == size_max_m:
-                gmsh.option.setNumber("Mesh.MeshSizeMin", size_min_m)
-                gmsh.option.setNumber("Mesh.MeshSizeMax", size_min_m)
-            else:
-                centre = geo.addPoint(float(refine_point_m[0]), float(refine_point_m[1]), 0.0)
-                geo.synchronize()
-                refine_around_point(centre, size_min_m, size_max_m, refine_distance_m)
-            generate_quadratic()
-            nodes, tri6, index = _read_triangles6()
-            edges: dict[str, np.ndarray] = {}
-            for name, g in groups.items():
-                chunks = []
-                for c in gmsh.model.getEntitiesForPhysicalGroup(1, g):
-                    et, _, en = gmsh.model.mesh.getElements(1, int(c))
-                    k = list(et).index(8)  # 3-node line
-                    chunks.append(np.asarray(en[k], dtype=np.int64).reshape(-1, 3)[:, :2])
-                edges[name] = np.vstack(chunks)
-        finally:
-            gmsh.finalize()
+            refine_around_point(centre, size_min_m, size_max_m, refine_distance_m)
+        generate_quadratic()
+        nodes, tri6, index = _read_triangles6()
+        edges: dict[str, np.ndarray] = {}
+        for name, g in groups.items():
+            chunks = []
+            for c in gmsh.model.getEntitiesForPhysicalGroup(1, g):
+                et, _, en = gmsh.model.mesh.getElements(1, int(c))
+                k = list(et).index(8)  # 3-node line
+                chunks.append(np.asarray(en[k], dtype=np.int64).reshape(-1, 3)[:, :2])
+            edges[name] = np.vstack(chunks)
     mesh = _quadratic_mesh(nodes, tri6)
     # _quadratic_mesh numbers the vertices in increasing gmsh-node order
     vert_ids = np.unique(tri6[:3])

@@ -1,21 +1,26 @@
 """Command-line interface: a thin shell over the public API.
 
-``airwayfsi run``, ``sweep``, ``fluid`` and ``init``. Bad input exits with status 2 and a message
-naming the field (nothing is written); a coupled solve that fails (no convergence, or closure)
-exits with status 3.
+``airwayfsi run``, ``sweep``, ``fluid``, ``study``, ``reproduce``, ``init``. Exit status: 0 done;
+2 bad input, or an output path that may not be written (nothing is written); 3 a failed solve,
+or a sweep/study in which no point converged; 4 a sweep/study in which some points failed (all
+results written). Every result directory is checked before any computation and written
+atomically (:mod:`airwayfsi.io.safe`).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal
 
 import typer
 from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.text import Text
 
 from ._version import __version__
 from .config import (
@@ -26,20 +31,51 @@ from .config import (
     load_config,
     with_overrides,
 )
-from .errors import AirwayFSIError, InputError
-
-if TYPE_CHECKING:
-    from .cases import Case
+from .errors import PARTIAL_EXIT_CODE, AirwayFSIError, CouplingError, InputError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Quasi-static airflow / soft-tissue interaction (hypopnea) simulations.")
-err_console = Console(stderr=True, soft_wrap=True)
-console = Console(soft_wrap=True)
+# markup off: file names and messages are printed as they are ("[...]" included)
+err_console = Console(stderr=True, soft_wrap=True, markup=False, highlight=False)
+console = Console(soft_wrap=True, markup=False, highlight=False)
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(__version__)
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[bool, typer.Option(
+        "--version", callback=_version_callback, is_eager=True,
+        help="Print the package version and exit.")] = False,
+) -> None:
+    """Quasi-static airflow / soft-tissue interaction (hypopnea) simulations.
+
+    Exit status: 0 done (every point converged); 2 bad input or an output path that may not be
+    written (nothing written); 3 a solve that failed, or a sweep/study in which no point
+    converged; 4 a sweep/study in which some points failed (all results written).
+    """
 
 
 def _fail(message: str, code: int = 2) -> None:
-    err_console.print(f"[bold red]error:[/] {message}", highlight=False, markup=True)
+    err_console.print(Text("error: ", style="bold red") + Text(message))
     raise typer.Exit(code)
+
+
+@contextmanager
+def _guard() -> Iterator[None]:
+    """Errors airwayfsi raises on purpose become their exit status and a message."""
+    try:
+        yield
+    except AirwayFSIError as err:
+        prefix = f"{err.outcome}: " if isinstance(err, CouplingError) else ""
+        _fail(prefix + str(err), code=err.exit_code)
+    except MemoryError:
+        _fail("out of memory: the mesh is too fine for this machine (coarsen mesh.size_min_m / "
+              "mesh.size_max_m)", code=3)
 
 
 def _parse_sets(sets: list[str] | None) -> dict[str, Any]:
@@ -58,34 +94,41 @@ def _parse_sets(sets: list[str] | None) -> dict[str, Any]:
 
 
 def _load(config: Path, sets: list[str] | None, extra: dict[str, Any] | None = None) -> Config:
-    try:
+    with _guard():
         cfg = load_config(config)
         overrides = {**_parse_sets(sets), **(extra or {})}
         return with_overrides(cfg, overrides) if overrides else cfg
-    except InputError as err:
-        _fail(str(err))
-        raise  # unreachable
+    raise AssertionError  # unreachable: _guard exits
 
 
-def _build(cfg: Config) -> Case:
-    """``build_case``; a geometry that cannot be used (bad contour, mask or wall) exits with 2."""
-    from .cases import build_case
+def _check_out(out: Path, inputs: list[Path], force: bool) -> None:
+    """Refuse (exit 2) an output path that may not be written, before any computation."""
+    from .io import check_output_directory
 
-    try:
-        return build_case(cfg)
-    except InputError as err:
-        _fail(str(err))
-        raise
+    with _guard():
+        check_output_directory(out, inputs, force)
 
 
 def _warn(report: dict[str, Any]) -> None:
     for message in report.get("warnings", []):
-        err_console.print(f"[bold yellow]warning:[/] {message}", highlight=False, markup=True)
+        err_console.print(Text("warning: ", style="bold yellow") + Text(str(message)))
+
+
+def _partial_exit(ok: int, total: int) -> None:
+    """Exit 4 when some points failed, 3 when none converged (results are written)."""
+    if ok == 0 and total > 0:
+        raise typer.Exit(3)
+    if ok < total:
+        raise typer.Exit(PARTIAL_EXIT_CODE)
 
 
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="Override a parameter, e.g. --set material.youngs_modulus_Pa=5e4 (repeatable).")]
-OutOption = Annotated[Path, typer.Option("--out", "-o", help="Result directory (replaced).")]
+OutOption = Annotated[Path, typer.Option(
+    "--out", "-o", help="Result directory: new, empty, or an earlier airwayfsi result (replaced).")]
+ForceOption = Annotated[bool, typer.Option(
+    "--force", help="Replace OUT even if airwayfsi did not write it (never an input's "
+    "directory).")]
 
 
 @app.command()
@@ -94,36 +137,35 @@ def run(
     out: OutOption = Path("results/run"),
     set_: SetOption = None,
     dp: Annotated[float | None, typer.Option("--dp", help="Pressure drop Δp (Pa).")] = None,
+    force: ForceOption = False,
 ) -> None:
     """One coupled steady state: summary.json, profile.csv, solid.vtu and figures in OUT."""
-    from .errors import CouplingError
+    from .cases import build_case
     from .io import write_run
 
     cfg = _load(config, set_, {"fluid.pressure_drop_Pa": dp} if dp is not None else None)
-    with console.status("meshing, assembling and factorising the solid"):
-        case = _build(cfg)
-    t0 = time.perf_counter()
-    try:
+    _check_out(out, [config], force)
+    with _guard():
+        with console.status("meshing, assembling and factorising the solid"):
+            case = build_case(cfg)
+        t0 = time.perf_counter()
         sol = case.solve()
-    except CouplingError as err:
-        _fail(f"{err.outcome}: {err}", code=3)
-        raise
-    t_solve = time.perf_counter() - t0
-    state = case.solid_state(sol)
-    report = case.report(sol, state)
-    write_run(out, sol, cfg, case.solid, state, {
-        "timing_s": {**case.setup_seconds, "coupled_solve": t_solve},
-        "mesh": {"vertices": int(case.mesh.nvertices), "elements": int(case.mesh.nelements),
-                 "dofs": int(case.solid.ndofs)}, **report},
-        files=case.files(sol, state))
+        t_solve = time.perf_counter() - t0
+        state = case.solid_state(sol)
+        report = case.run_summary(sol, state)
+        write_run(out, sol, cfg, case.solid, state, {
+            "timing_s": {**case.setup_seconds, "coupled_solve": t_solve},
+            "mesh": {"vertices": int(case.mesh.nvertices), "elements": int(case.mesh.nelements),
+                     "dofs": int(case.solid.ndofs)}, **report},
+            files=case.files(sol, state), inputs=[config], force=force)
     _warn(report)
     console.print(
         f"Δp = {sol.pressure_drop_Pa:g} Pa: converged in {sol.iterations} iterations; "
         f"h_c {sol.constriction_height_rest_m * 1e3:.4f} → {sol.constriction_height_m * 1e3:.6f} "
         f"mm (ratio {sol.constriction_height_m / sol.constriction_height_rest_m:.6f}); "
         f"φ = {sol.fluid.flow_rate_m3_s * 1e3:.5g} L/s (rigid "
-        f"{sol.rigid.flow_rate_m3_s * 1e3:.5g} L/s)", highlight=False)
-    console.print(f"results written to {out}", highlight=False)
+        f"{sol.rigid.flow_rate_m3_s * 1e3:.5g} L/s)")
+    console.print(f"results written to {out}")
 
 
 @app.command()
@@ -138,8 +180,13 @@ def sweep(
         help="Then follow the branch from the last converged point for this many "
         "pseudo-arclength steps (through folds): branch.csv and the folds in summary.json.")]
     = 0,
+    force: ForceOption = False,
 ) -> None:
-    """The case over a range of Δp (the config's study section), rigid and deformable walls."""
+    """The case over a range of Δp (the config's study section), rigid and deformable walls.
+
+    Exits with 4 if some points failed, 3 if none converged (the results are written).
+    """
+    from .cases import build_case
     from .coupling import pressure_range
     from .io import write_sweep
 
@@ -151,15 +198,16 @@ def sweep(
     if points is not None:
         extra["study.points"] = points
     cfg = _load(config, set_, extra)
+    _check_out(out, [config], force)
     st = cfg.study
     dps = pressure_range(st.pressure_drop_min_Pa, st.pressure_drop_max_Pa, st.points)
-    with console.status("meshing, assembling and factorising the solid"):
-        case = _build(cfg)
+    with _guard(), console.status("meshing, assembling and factorising the solid"):
+        case = build_case(cfg)
         case.prepare_sweep(len(dps))
     t0 = time.perf_counter()
-    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("{task.description}"), TimeElapsedColumn(),
-                  console=err_console) as progress:
+    with _guard(), Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("{task.description}", markup=False),
+                            TimeElapsedColumn(), console=err_console) as progress:
         task = progress.add_task("", total=len(dps))
 
         def tick(pt: Any) -> None:
@@ -168,25 +216,27 @@ def sweep(
 
         result = case.sweep(dps, progress=tick)
     t_sweep = time.perf_counter() - t0
-    report = case.sweep_report(result)
+    report = case.sweep_summary(result)
     converged = [p.solution for p in result.points if p.solution is not None]
     branch = None
-    if continuation > 0 and converged:
-        with console.status("pseudo-arclength continuation"):
-            branch = case.trace(converged[-1], steps=continuation)
-        for f in branch.folds:
-            console.print(f"fold at Δp = {f.pressure_drop_Pa:.6g} Pa (h_c = "
-                          f"{f.constriction_height_m:.6g} m)", highlight=False)
-    write_sweep(out, result, cfg, {"timing_s": {**case.setup_seconds, "sweep": t_sweep}, **report},
-                files=case.sweep_files(result), branch=branch)
+    with _guard():
+        if continuation > 0 and converged:
+            with console.status("pseudo-arclength continuation"):
+                branch = case.trace(converged[-1], steps=continuation)
+            for f in branch.folds:
+                console.print(f"fold at Δp = {f.pressure_drop_Pa:.6g} Pa (h_c = "
+                              f"{f.constriction_height_m:.6g} m)")
+        write_sweep(out, result, cfg, {"timing_s": {**case.setup_seconds, "sweep": t_sweep},
+                                       **report},
+                    files=case.sweep_files(result), branch=branch, inputs=[config], force=force)
     _warn(report)
     ok = sum(p.converged for p in result.points)
-    console.print(f"{ok}/{len(result.points)} points converged in {t_sweep:.2f} s", highlight=False)
+    console.print(f"{ok}/{len(result.points)} points converged in {t_sweep:.2f} s")
     for p in result.points:
         if not p.converged:
-            console.print(f"  Δp = {p.pressure_drop_Pa:g} Pa: {p.outcome}: {p.message}",
-                          highlight=False)
-    console.print(f"results written to {out}", highlight=False)
+            console.print(f"  Δp = {p.pressure_drop_Pa:g} Pa: {p.outcome}: {p.message}")
+    console.print(f"results written to {out}")
+    _partial_exit(ok, len(result.points))
 
 
 def _check_width(width: float) -> None:
@@ -196,14 +246,11 @@ def _check_width(width: float) -> None:
 
 def _read_profile(profile: Path) -> Any:
     """The channel table, or exit 2 naming the line and column."""
-    from .errors import ProfileError
     from .io import read_channel_profile
 
-    try:
+    with _guard():
         return read_channel_profile(profile)
-    except ProfileError as err:
-        _fail(str(err))
-        raise
+    raise AssertionError  # unreachable: _guard exits
 
 
 @app.command()
@@ -238,6 +285,7 @@ def fluid(
     backend: Annotated[Literal["numba", "numpy"], typer.Option(
         help="RNS/P march kernel.")] = "numba",
     out: OutOption = Path("results/fluid"),
+    force: ForceOption = False,
 ) -> None:
     """The fluid model alone on a rigid channel (A0 = w·h of the first row).
 
@@ -270,6 +318,7 @@ def fluid(
         fm = make_fluid(fc)
         extra["fluid"] = fc.model_dump()
         status = f"solving the {model} model"
+    _check_out(out, [profile], force)
     prof = _read_profile(profile)
     channel = Channel.from_profile(prof.x_m, prof.h_m, width, lower_wall_m=prof.y_lower_m)
     if model != "navier-stokes":
@@ -294,21 +343,22 @@ def fluid(
     except ValueError as err:
         _fail(str(err))
         raise
-    write_fluid(out, sol, prof.h_m, {**extra, "profile": str(profile),
-                                     "imposed": "pressure_drop" if flow_rate is None
-                                     else "flow_rate"},
-                march=march, walls_m=prof.walls_m)
+    with _guard():
+        write_fluid(out, sol, prof.h_m, {**extra, "profile": str(profile),
+                                         "imposed": "pressure_drop" if flow_rate is None
+                                         else "flow_rate"},
+                    march=march, walls_m=prof.walls_m, inputs=[profile], force=force)
     sep = "none" if sol.separation_x_m is None else f"{sol.separation_x_m:.6g} m"
     console.print(f"{sol.model}: Δp = {sol.pressure_drop_Pa:.6g} Pa, φ = "
                   f"{sol.flow_rate_m3_s:.6g} m³/s, constriction h = "
                   f"{sol.constriction_height_m:.6g} m at x = {sol.constriction_x_m:.6g} m, "
-                  f"separation at {sep}", highlight=False)
+                  f"separation at {sep}")
     if "reynolds_number" in sol.extras:
         console.print(f"Re = {sol.extras['reynolds_number']:.5g}, peak wall shear "
                       f"{sol.extras.get('wall_shear_max_Pa', float('nan')):.5g} Pa"
                       + (f", RNS/P domain start x = {sol.extras['rnsp_start_x_m']:.6g} m"
-                         if "rnsp_start_x_m" in sol.extras else ""), highlight=False)
-    console.print(f"results written to {out}", highlight=False)
+                         if "rnsp_start_x_m" in sol.extras else ""))
+    console.print(f"results written to {out}")
 
 
 def _fluid_config(model: str, dp: float | None, c: float, rho: float, mu: float,
@@ -343,24 +393,22 @@ def init(
                                              "(default CASE.toml; '-' prints).")] = None,
     force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
 ) -> None:
-    """Write a commented example case file."""
-    try:
+    """Write a commented example case file.
+
+    An existing file is replaced only with --force, and only if it is an airwayfsi case file.
+    """
+    from .io import write_case_file
+
+    with _guard():
         text = example_toml(case)
-    except InputError as err:
-        _fail(str(err))
-        raise
     config_from_dict(__import__("tomllib").loads(text))  # the example must validate
     if out is not None and str(out) == "-":
         typer.echo(text, nl=False)
         return
     path = out or Path(f"{case}.toml")
-    if path.exists() and not force:
-        _fail(f"{path} exists; use --force to overwrite")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-    console.print(f"wrote {path}", highlight=False)
+    with _guard():
+        write_case_file(path, text, force)
+    console.print(f"wrote {path}")
 
 
 @app.command()
@@ -373,8 +421,12 @@ def study(
     set_: SetOption = None,
     workers: Annotated[int, typer.Option(
         help="Dask worker processes (1: run in this process).", min=1, max=256)] = 1,
+    force: ForceOption = False,
 ) -> None:
-    """The coupled steady state over a grid of parameters: study.csv, summary.json."""
+    """The coupled steady state over a grid of parameters: study.csv, summary.json.
+
+    Exits with 4 if some points failed, 3 if none converged (the results are written).
+    """
     import tomllib
 
     from .io import write_directory
@@ -386,6 +438,9 @@ def study(
         key, sep, raw = item.partition("=")
         if not sep or "." not in key or not raw.strip():
             _fail(f"--vary expects section.key=v1,v2,..., got {item!r}")
+        if key.strip() in grid:
+            _fail(f"--vary {key.strip()} is given twice; give all its values in one --vary "
+                  f"(e.g. {key.strip()}=v1,v2,v3)")
         values = []
         for tok in raw.split(","):
             try:
@@ -400,18 +455,25 @@ def study(
     except (ValueError, InputError) as err:
         _fail(str(err))
         raise
-    with Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("{task.description}"), TimeElapsedColumn(),
-                  console=err_console) as progress:
+    _check_out(out, [config], force)
+    with _guard(), Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("{task.description}", markup=False),
+                            TimeElapsedColumn(), console=err_console) as progress:
         task = progress.add_task("", total=len(combos))
         result = parameter_study(cfg, grid, workers=workers, progress=lambda pt: progress.update(
             task, advance=1, description=f"point {pt.index}: {pt.outcome}"))
-    write_directory(out, {"study.csv": result.columns()},
-                    {"config.json": cfg.model_dump(), "summary.json": result.summary(grid, cfg)})
+    with _guard():
+        write_directory(out, {"study.csv": result.columns()},
+                        {"config.json": cfg.model_dump(),
+                         "summary.json": result.summary(grid, cfg)}, inputs=[config], force=force)
     ok = sum(p.outcome == "converged" for p in result.points)
     console.print(f"{ok}/{len(result.points)} points converged in {result.seconds:.1f} s "
-                  f"({result.scheduler})", highlight=False)
-    console.print(f"results written to {out}", highlight=False)
+                  f"({result.scheduler})")
+    for p in result.points:
+        if p.outcome != "converged":
+            console.print(f"  point {p.index} {p.parameters}: {p.outcome}: {p.message}")
+    console.print(f"results written to {out}")
+    _partial_exit(ok, len(result.points))
 
 
 @app.command()
@@ -419,8 +481,12 @@ def reproduce(
     out: OutOption = Path("results/reproduction"),
     quick: Annotated[bool, typer.Option(help="Coarse meshes and few points (a smoke test).")]
     = False,
+    force: ForceOption = False,
 ) -> None:
-    """Rebuild every result of the paper's section 3 with a report (report.md, report.html)."""
+    """Rebuild every result of the paper's section 3 with a report (report.md, report.html).
+
+    Exits with 4 if a case could not be run (it is listed in the report).
+    """
     from .reproduce import ReproduceSettings
     from .reproduce import reproduce as run_reproduction
 
@@ -429,15 +495,18 @@ def reproduce(
                                   separation_coefficients=(1.05, 1.2))
                 if quick else ReproduceSettings())
     t0 = time.perf_counter()
-    with console.status("reproducing") as status:
-        numbers = run_reproduction(out, settings, progress=lambda msg: status.update(msg))
+    _check_out(out, [], force)
+    with _guard(), console.status("reproducing") as status:
+        numbers = run_reproduction(out, settings, progress=lambda msg: status.update(msg),
+                                   force=force)
     for c in numbers["claims"]:
         mark = "holds" if c.holds else "DOES NOT HOLD"
-        console.print(f"  [{mark}] {c.statement}", highlight=False, markup=False)
+        console.print(f"  [{mark}] {c.statement}")
     for s in numbers["skipped"]:
-        console.print(f"  [not run] {s}", highlight=False, markup=False)
-    console.print(f"report written to {out / 'report.html'} ({time.perf_counter() - t0:.1f} s)",
-                  highlight=False)
+        console.print(f"  [not run] {s}")
+    console.print(f"report written to {out / 'report.html'} ({time.perf_counter() - t0:.1f} s)")
+    if numbers["skipped"]:
+        raise typer.Exit(PARTIAL_EXIT_CODE)
 
 
 @app.command()

@@ -15,14 +15,39 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .constants import SOUND_SPEED_AIR_M_S
 from .errors import ConfigError
+
+#: Largest jet Mach number accepted without ``fluid.allow_high_mach`` (incompressible models).
+MAX_MACH = 0.3
+
+
+def jet_mach(pressure_drop_Pa: float, density_kg_m3: float) -> float:
+    """Mach number of the Bernoulli jet ``U = sqrt(2Δp/ρ)`` (its speed when the throat is much
+    narrower than the inlet) against the speed of sound in air."""
+    return float((2.0 * max(pressure_drop_Pa, 0.0) / density_kg_m3) ** 0.5) / SOUND_SPEED_AIR_M_S
+
+
+def check_mach(pressure_drop_Pa: float, density_kg_m3: float, allowed: bool, field: str) -> None:
+    """Raise ``ValueError`` (a configuration error naming ``field``) when the jet of
+    ``pressure_drop_Pa`` (Pa) exceeds :data:`MAX_MACH` and high Mach numbers are not allowed."""
+    mach = jet_mach(pressure_drop_Pa, density_kg_m3)
+    if mach > MAX_MACH and not allowed:
+        raise ValueError(
+            f"{field} = {pressure_drop_Pa:g} Pa drives a jet of about "
+            f"{mach * SOUND_SPEED_AIR_M_S:.3g} m/s, Mach {mach:.2f} > {MAX_MACH:g}: the "
+            "incompressible flow models do not hold there; lower the pressure drop (Mach 0.3 is "
+            f"Δp ≈ {0.5 * density_kg_m3 * (MAX_MACH * SOUND_SPEED_AIR_M_S) ** 2:.4g} Pa) or set "
+            "fluid.allow_high_mach = true")
 
 __all__ = ["Config", "ConfigError", "config_from_dict", "example_toml", "load_config",
            "with_overrides"]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+    # strict: a value of the wrong type is an error (no "1" → 1.0, no 1 → true); an integer is
+    # accepted where a float is expected
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, strict=True)
 
 
 class GeometryConfig(_Section):
@@ -58,6 +83,10 @@ class FluidConfig(_Section):
     density_kg_m3: float = Field(1.2, gt=0, le=2000.0, description="Air density ρ (kg/m³).")
     viscosity_Pa_s: float = Field(1.8e-5, gt=0, le=1.0, description="Dynamic viscosity μ (Pa·s).")
     viscous_loss: bool = Field(False, description="Add the Poiseuille loss −12μφ/w ∫h⁻³dx.")
+    allow_high_mach: bool = Field(
+        False, description=f"Run even if the jet's Mach number sqrt(2Δp/ρ)/c_sound exceeds "
+        f"{MAX_MACH:g} (c_sound = {SOUND_SPEED_AIR_M_S:g} m/s), where the incompressible models "
+        "no longer hold.")
     apply_wall_shear: bool = Field(False, description="Load the wall with the fluid's wall shear "
                                    "stress as a tangential traction (viscous models, in-vitro "
                                    "case).")
@@ -86,6 +115,12 @@ class FluidConfig(_Section):
         1e-8, gt=0, le=1e-3, description="RNS/P Newton tolerance per marching station, on the "
         "scaled velocity (-).")
 
+    @model_validator(mode="after")
+    def _mach(self) -> FluidConfig:
+        check_mach(self.pressure_drop_Pa, self.density_kg_m3, self.allow_high_mach,
+                   "fluid.pressure_drop_Pa")
+        return self
+
 
 class MeshConfig(_Section):
     """Finite-element mesh and fluid grid."""
@@ -98,6 +133,9 @@ class MeshConfig(_Section):
                                      "size_min_m (m).")
     fluid_extent: float = Field(0.95, gt=0.1, lt=1.0,
                                 description="The fluid grid covers |x| ≤ fluid_extent·R (-).")
+    max_elements: int = Field(200_000, ge=100, le=5_000_000,
+                              description="Refuse a mesh whose estimated triangle count (from the "
+                              "sizes, before meshing) exceeds this (-).")
 
     @model_validator(mode="after")
     def _sizes(self) -> MeshConfig:
@@ -118,9 +156,9 @@ class CouplingConfig(_Section):
                            "points) whose columns are reused.")
     relaxation: float = Field(0.5, gt=0, le=1.0,
                               description="(Initial) relaxation factor ω (-).")
-    tolerance_displacement: float = Field(1e-9, gt=0, lt=1,
+    tolerance_displacement: float = Field(1e-9, gt=0, le=1e-3,
                                           description="Relative change of the wall displacement.")
-    tolerance_flow_rate: float = Field(1e-12, gt=0, lt=1,
+    tolerance_flow_rate: float = Field(1e-12, gt=0, le=1e-3,
                                        description="Relative change of the flow rate.")
     max_iterations: int = Field(200, ge=1, le=100000, description="Iteration limit.")
     operator: Literal["auto", "compliance", "direct"] = Field(
@@ -255,6 +293,12 @@ class Config(_Section):
         return data
 
     @model_validator(mode="after")
+    def _sweep_mach(self) -> Config:
+        check_mach(self.study.pressure_drop_max_Pa, self.fluid.density_kg_m3,
+                   self.fluid.allow_high_mach, "study.pressure_drop_max_Pa")
+        return self
+
+    @model_validator(mode="after")
     def _case_sections(self) -> Config:
         if self.case == "palate" and self.geometry != GeometryConfig():
             raise ValueError("[geometry] is the in-vitro geometry; for case = 'palate' use "
@@ -267,12 +311,14 @@ class Config(_Section):
 
 
 def _format(err: ValidationError, source: str) -> str:
-    lines = [f"invalid configuration {source}:"]
+    lines = [f"invalid configuration{' ' + source if source else ''}:"]
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
         msg = e["msg"]
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
+        elif e["type"] == "value_error":
+            msg = msg.removeprefix("Value error, ")
         value = e.get("input")
         shown = "" if isinstance(value, dict) else f" (got {value!r})"
         lines.append(f"  {loc}: {msg}{shown}")
@@ -294,6 +340,10 @@ def load_config(path: str | Path) -> Config:
         text = p.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"cannot read configuration {p}: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"cannot read configuration {p}: not UTF-8 text (byte "
+                          f"{err.object[err.start]:#04x} at offset {err.start}); a case file is "
+                          "TOML text") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

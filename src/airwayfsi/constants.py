@@ -4,3 +4,5 @@
 AIR_DENSITY_KG_M3 = 1.2
 #: Dynamic viscosity of air, μ (Pa·s) (model-defaults: μ = 1.8e-5 Pa·s).
 AIR_VISCOSITY_PA_S = 1.8e-5
+#: Speed of sound in air at 20 °C, c (m/s).
+SOUND_SPEED_AIR_M_S = 343.0

@@ -6,9 +6,11 @@
     ├── InputError (ValueError)        exit 2   input that cannot be used; the message names
     │   ├── ConfigError                         the field (or file, line, column) and the
     │   ├── GeometryError                       allowed range; nothing has been written
-    │   └── ProfileError
+    │   ├── ProfileError
+    │   └── OutputError                         an output path airwayfsi may not write
     └── SolveError (RuntimeError)      exit 3   a solver that did not produce an answer; the
-        ├── CouplingError                       message says what, where and by how much
+        ├── MeshError                           message says what, where and by how much
+        ├── CouplingError
         │   ├── ConvergenceError
         │   ├── FluidModelError
         │   └── ClosureError
@@ -16,6 +18,9 @@
         │   ├── RNSPConvergenceError, RNSPBracketError          (fluid.rnsp)
         │   └── NavierStokesConvergenceError, NavierStokesBracketError (fluid.navier_stokes)
         └── ContinuationError
+
+A sweep or a study in which some points failed, the rest being written, exits with 4
+(:data:`PARTIAL_EXIT_CODE`); one in which none converged, with 3.
 
 The input errors are also ``ValueError`` and the solve errors ``RuntimeError``, so code that
 catches the built-in kinds keeps working. Modules lower in the package raise these; only the
@@ -50,10 +55,23 @@ class ProfileError(InputError):
     """A channel profile table that cannot be used (the message names the row and column)."""
 
 
+class OutputError(InputError):
+    """An output path that airwayfsi may not (re)write: a file, a directory it did not write,
+    the directory holding an input, or a place it cannot write to."""
+
+
+#: Exit status of a sweep or study in which some points failed (all results still written).
+PARTIAL_EXIT_CODE = 4
+
+
 class SolveError(AirwayFSIError, RuntimeError):
     """A solver that did not produce an answer (never a silently unconverged result)."""
 
     exit_code = 3
+
+
+class MeshError(SolveError):
+    """The mesher (gmsh) failed on a geometry that passed the input checks."""
 
 
 class FluidSolveError(SolveError):

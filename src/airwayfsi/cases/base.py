@@ -24,7 +24,7 @@ import numpy as np
 import skfem
 
 from ..cache import OperatorCache, default_cache_dir
-from ..config import Config, CouplingConfig, FluidConfig
+from ..config import Config, CouplingConfig, FluidConfig, MeshConfig
 from ..coupling import (
     Branch,
     CoupledSolution,
@@ -39,6 +39,7 @@ from ..coupling import (
     sweep,
     trace_branch,
 )
+from ..errors import ConfigError
 from ..fluid import RNSP, Bernoulli, FluidModel
 from ..io.results import ExtraFiles
 from ..solid import LinearElasticSolid, SolidState
@@ -74,6 +75,17 @@ def make_cache(c: CouplingConfig) -> OperatorCache | None:
     return OperatorCache(Path(c.cache_dir) if c.cache_dir else default_cache_dir())
 
 
+def check_mesh_budget(estimate: float, mesh: MeshConfig) -> None:
+    """Refuse (:class:`~airwayfsi.errors.ConfigError`, before meshing) a mesh whose estimated
+    triangle count exceeds ``mesh.max_elements``."""
+    if estimate > mesh.max_elements:
+        raise ConfigError(
+            f"mesh: size_min_m = {mesh.size_min_m:g} m and size_max_m = {mesh.size_max_m:g} m "
+            f"(refine_distance_m = {mesh.refine_distance_m:g} m) would make about "
+            f"{estimate:.3g} triangles, above mesh.max_elements = {mesh.max_elements}; coarsen "
+            "the mesh, or raise mesh.max_elements (memory and time grow with it)")
+
+
 @dataclass
 class Case:
     """A meshed, assembled case ready to be solved many times.
@@ -107,6 +119,11 @@ class Case:
     fluid: FluidModel
     setup_seconds: dict[str, float] = field(default_factory=dict)
     cache: OperatorCache | None = None
+    #: Where the compliance operator came from (``"not built"``, ``"cache hit"``, ``"built"``
+    #: with the reason), for the summary.
+    compliance_source: str = "not built"
+    #: Messages for the user from the set-up (e.g. an unusable cache), for the summary.
+    warnings: list[str] = field(default_factory=list)
 
     # ------------------------------------------------------------------ solving
 
@@ -126,26 +143,51 @@ class Case:
         """
         c = self.config.coupling
         cached = (c.operator == "auto" and self.cache is not None
-                  and self.cache.path(self.wall.operator_key()).exists())
+                  and self.cache.path(self.wall.operator_key()).is_file())
         if c.operator == "compliance" or c.strategy == "newton" or cached:
             self.ensure_compliance()
 
     def ensure_compliance(self) -> None:
         """Give the wall its compliance matrix: from the cache if there, else built (and stored).
 
-        Does nothing with ``coupling.operator = "direct"``.
+        Does nothing with ``coupling.operator = "direct"``. A cache that cannot be used (its
+        directory is a file or read-only, an entry is not a file) gives a warning and the run
+        goes on without it; ``compliance_source`` says what happened.
         """
         if self.wall.compliance is not None or self.config.coupling.operator == "direct":
             return
         t0 = time.perf_counter()
-        key = self.wall.operator_key() if self.cache is not None else ""
-        matrix = self.cache.load(key, self.wall.x_m.size) if self.cache is not None else None
+        matrix = None
+        reason = "cache disabled"
+        if self.cache is not None:
+            key = self.wall.operator_key()
+            before = len(self.cache.events)
+            matrix = self.cache.load(key, self.wall.x_m.size)
+            event = self.cache.events[before] if len(self.cache.events) > before else "miss"
+            reason = "cache miss" if event.startswith("miss") else event
         if matrix is None:
             matrix = self.wall.compliance_matrix()
+            self.compliance_source = f"built ({reason})"
             if self.cache is not None:
-                self.cache.store(key, matrix)
+                try:
+                    self.cache.store(self.wall.operator_key(), matrix)
+                except OSError as err:
+                    self.warnings.append(
+                        f"the operator cache {self.cache.directory} cannot be used "
+                        f"({type(err).__name__}: {err.strerror or err}); running without it "
+                        "(coupling.cache_dir, or $AIRWAYFSI_CACHE_DIR, chooses another place)")
+                    self.cache = None
+        else:
+            self.compliance_source = "cache hit"
         self.wall.set_compliance(matrix)
         self.setup_seconds["compliance"] = time.perf_counter() - t0
+
+    def setup_report(self) -> dict[str, Any]:
+        """The ``compliance_operator`` entry of a summary: its source and the cache used."""
+        return {"compliance_operator": {
+            "source": self.compliance_source,
+            "cache_dir": None if self.cache is None else str(self.cache.directory),
+            "events": [] if self.cache is None else list(self.cache.events)}}
 
     def solve(self, pressure_drop_Pa: float | None = None,
               initial_displacement_m: np.ndarray | None = None) -> CoupledSolution:
@@ -193,6 +235,19 @@ class Case:
         """Full displacement and solid-pressure fields of a converged solution."""
         shear = solution.fluid.wall_shear_lower_Pa if self.wall.applies_shear else None
         return self.wall.state(solution.fluid.pressure_Pa, shear)
+
+    def run_summary(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
+        """Every ``summary.json`` entry the case adds to a run: the set-up
+        (:meth:`setup_report`), the case's own (:meth:`report`), and all ``warnings``."""
+        own = self.report(solution, state)
+        return {**self.setup_report(), **own,
+                "warnings": [*self.warnings, *own.get("warnings", [])]}
+
+    def sweep_summary(self, result: SweepResult) -> dict[str, Any]:
+        """As :meth:`run_summary`, for a sweep."""
+        own = self.sweep_report(result)
+        return {**self.setup_report(), **own,
+                "warnings": [*self.warnings, *own.get("warnings", [])]}
 
     # ------------------------------------------------------------------ case hooks
 

@@ -13,11 +13,14 @@ import time
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
+
 from ..config import Config
 from ..coupling import FEWall
 from ..geometry import InVitroGeometry, mesh_invitro
+from ..geometry.mesh import estimate_triangles
 from ..solid import ElasticMaterial, LinearElasticSolid
-from .base import Case, make_cache, make_fluid
+from .base import Case, check_mesh_budget, make_cache, make_fluid
 
 
 @dataclass
@@ -31,6 +34,11 @@ def build_invitro(config: Config) -> InVitroCase:
     """Mesh the cylinder, assemble the solid and the wall under the flat upper wall."""
     g = config.geometry
     geometry = InVitroGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m)
+    m = config.mesh
+    th = np.linspace(0.0, 2.0 * np.pi, 181)[:-1]
+    disk = np.vstack([g.radius_m * np.cos(th), g.radius_m * (1.0 + np.sin(th))])
+    check_mesh_budget(estimate_triangles(disk, m.size_min_m, m.size_max_m,
+                                         (0.0, 2.0 * g.radius_m), m.refine_distance_m), m)
     t0 = time.perf_counter()
     mesh = mesh_invitro(geometry, config.mesh.size_min_m, config.mesh.size_max_m,
                         config.mesh.refine_distance_m)

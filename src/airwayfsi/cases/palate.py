@@ -38,7 +38,7 @@ from ..coupling import CoupledSolution, CurvedWall, SweepResult
 from ..errors import ConfigError, GeometryError
 from ..geometry.channel import check_no_crossing, curved_channel, place_opposite_wall
 from ..geometry.contour import LabelledContour, contour_from_mask, smooth_and_resample
-from ..geometry.mesh import mesh_contour
+from ..geometry.mesh import estimate_triangles, mesh_contour
 from ..geometry.palate import DATA_DIR, DEFAULT_PHARYNX_FILE, DEFAULT_VELUM_FILE, PalateGeometry
 from ..geometry.polygon import local_thickness
 from ..io.inputs import read_contour, read_mask, read_polyline
@@ -52,7 +52,7 @@ from ..solid import (
     boundary_loop,
     small_deformation_check,
 )
-from .base import Case, make_cache, make_fluid
+from .base import Case, check_mesh_budget, make_cache, make_fluid
 
 
 def _upstream_point(contour: LabelledContour, flow: str) -> FloatArray:
@@ -207,6 +207,10 @@ def build_palate(config: Config) -> PalateCase:
     geom = load_palate_geometry(config)
     i = geom.channel.constriction_index
     refine = (float(geom.channel.wall_points_m[0, i]), float(geom.channel.wall_points_m[1, i]))
+    m = config.mesh
+    uniform = m.refine_distance_m <= 0 or m.size_min_m == m.size_max_m
+    check_mesh_budget(estimate_triangles(geom.contour.points_m, m.size_min_m, m.size_max_m,
+                                         None if uniform else refine, m.refine_distance_m), m)
     mesh = mesh_contour(geom.contour, config.mesh.size_min_m, config.mesh.size_max_m, refine,
                         config.mesh.refine_distance_m)
     t1 = time.perf_counter()
@@ -230,6 +234,13 @@ def build_palate(config: Config) -> PalateCase:
                           "direct" if config.coupling.operator == "direct" else "auto")
     except ValueError as err:
         raise GeometryError(f"palate: {err}") from None
+    h_c = float(np.min(wall.h_rest_m))
+    c = config.fluid.separation_coefficient if config.fluid.model == "bernoulli" else 1.0
+    if pc.inlet_height_m is not None and pc.inlet_height_m <= c * h_c:
+        raise ConfigError(
+            f"palate.inlet_height_m = {pc.inlet_height_m:g} m must exceed "
+            + (f"c·hc = {c:g} × {h_c:.6g} m" if c != 1.0 else f"the gap at rest hc = {h_c:.6g} m")
+            + ": the upstream channel must be wider than the jet it feeds")
     t2 = time.perf_counter()
     case = PalateCase(config, geom, mesh, solid, wall, make_fluid(config.fluid),
                       {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling))

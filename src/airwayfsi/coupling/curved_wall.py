@@ -32,20 +32,18 @@ from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
-import skfem
 
 from .._types import FloatArray
 from ..geometry.channel import CurvedChannel, curved_channel
 from ..solid import BoundaryChain, LinearSolid, SolidState
-from ..solid.linear import FACET_INTORDER, hat_weights
+from ..solid.linear import hat_weights
 from .walls import LinearFEWall
 
 
 def chain_pressure_operator(solid: LinearSolid, chain: BoundaryChain) -> sp.csr_matrix:
     """``G`` (ndofs × n): the load of the traction ``−p n`` with ``p`` piecewise linear in the
     arclength σ between the chain's nodes, ``G @ p_nodes``."""
-    fb = skfem.FacetBasis(solid.mesh, solid.basis_u.elem, facets=chain.facets,
-                          intorder=FACET_INTORDER)
+    fb = solid.facet_basis(chain.facets)
     n = np.asarray(fb.normals)
     nq_total = fb.dx.size
     cols = np.arange(nq_total).reshape(fb.dx.shape)

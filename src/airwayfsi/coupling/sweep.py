@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._types import FloatArray
-from ..errors import ClosureError, CouplingError
+from ..errors import ClosureError, CouplingError, SolveError
 from ..fluid.base import Channel, FluidModel
 from .iteration import CoupledSolution, CouplingSettings, solve_coupled
 from .relaxation import Relaxation
@@ -33,11 +33,12 @@ class SweepPoint:
     flow_rate_rigid_m3_s : float
         Flow rate with rigid walls (m³/s).
     outcome : str
-        ``"converged"``, ``"not-converged"`` or ``"closure"``.
+        ``"converged"``, ``"not-converged"``, ``"fluid-failed"`` or ``"closure"``.
     solution : CoupledSolution or None
         The steady state when converged.
     message : str
-        Why the point failed (empty when converged).
+        Why the point failed (empty when converged): the point's Δp, and the sub-step that
+        failed when the point was retried in smaller steps.
     iterations : int
         Coupling iterations spent on the point, retries and intermediate steps included.
     """
@@ -156,27 +157,43 @@ def sweep(
                              predictor(dp))
 
     for dp in dps:
-        rigid = fluid.solve(rest, float(dp), outlet_pressure_Pa)
+        try:
+            rigid = fluid.solve(rest, float(dp), outlet_pressure_Pa)
+        except (SolveError, ValueError, ArithmeticError) as err:
+            pt = SweepPoint(float(dp), float("nan"), float(np.min(wall.h_rest_m)), "fluid-failed",
+                            None, f"at Δp = {dp:g} Pa the {fluid.name} model failed on the rigid "
+                            f"channel: {type(err).__name__}: {err}", 0)
+            points.append(pt)
+            if progress:
+                progress(pt)
+            continue
         spent = 0
+        message = ""
         try:
             sol = attempt(float(dp))
             spent = sol.iterations
         except CouplingError as err:
             spent += err.iterations
             sol, failure = None, err
+            message = f"at Δp = {dp:g} Pa: {err}"
             if history and not isinstance(err, ClosureError):
                 # retry with smaller steps: converge intermediate Δp values first
                 for parts in (2, 4, 8):
                     start = history[-1][0]
+                    subs = np.linspace(start, float(dp), parts + 1)[1:]
                     try:
-                        for sub in np.linspace(start, float(dp), parts + 1)[1:]:
-                            sol = attempt(float(sub))
+                        for k in range(parts):
+                            sub = float(subs[k])
+                            sol = attempt(sub)
                             spent += sol.iterations
-                            history.append((float(sub), sol.displacement_m))
+                            history.append((sub, sol.displacement_m))
                         break
                     except CouplingError as err2:
                         spent += err2.iterations
                         sol, failure = None, err2
+                        message = (f"at Δp = {dp:g} Pa, after retrying in up to {parts} "
+                                   f"sub-steps from {start:g} Pa: sub-step {k + 1} of {parts} "
+                                   f"(Δp = {sub:g} Pa) failed: {err2}")
         if sol is not None:
             pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
                             "converged", sol, "", spent)
@@ -184,7 +201,7 @@ def sweep(
                 history.append((float(dp), sol.displacement_m))
         else:
             pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
-                            failure.outcome, None, str(failure), spent)
+                            failure.outcome, None, message, spent)
         points.append(pt)
         if progress:
             progress(pt)

@@ -21,6 +21,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from .._types import FloatArray
+from ..errors import GeometryError
 
 #: What ``FluidModel.pressure_jacobian`` returns: ``"exact"`` (analytic, or central
 #: differences to the step), ``"approximate"`` (a cheap stand-in: Newton corrects it by
@@ -199,6 +200,20 @@ class FluidModel(Protocol):
     ) -> Jacobian:
         """``∂p_i/∂h_j`` (Pa/m), shape (n, n), at fixed Δp; its quality is ``jacobian_kind``."""
         ...
+
+
+def check_constriction(channel: Channel, model: str) -> None:
+    """Raise :class:`~airwayfsi.errors.GeometryError` if the channel's narrowest section is its
+    first station and the inlet (reservoir) is no wider: with no constriction downstream of the
+    inlet, a reduced model cannot impose a pressure drop through a jet (Bernoulli:
+    ``c·Ac ≥ A0``; RNS/P: a diffuser recovers pressure, so ``Δp(Q)`` turns negative)."""
+    i = int(np.argmin(channel.h_m))
+    if i == 0 and channel.inlet_height_m <= channel.h_m[0]:
+        raise GeometryError(
+            f"the channel's narrowest section is its first station (x = {channel.x_m[0]:.6g} m, "
+            f"h = {channel.h_m[0]:.6g} m): there is no constriction downstream of the inlet for "
+            f"the {model} model's jet to leave from; start the profile upstream of the "
+            "constriction")
 
 
 def finite_difference_jacobian(

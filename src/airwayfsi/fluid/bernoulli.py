@@ -34,7 +34,13 @@ import scipy.sparse as sp
 
 from .._types import FloatArray
 from ..constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
-from .base import Channel, FluidSolution, JacobianKind, finite_difference_jacobian
+from .base import (
+    Channel,
+    FluidSolution,
+    JacobianKind,
+    check_constriction,
+    finite_difference_jacobian,
+)
 
 
 @dataclass(frozen=True)
@@ -174,6 +180,7 @@ class Bernoulli:
         """Separation and the coefficients of ``Δp = aφ² + bφ`` on a channel."""
         x, h, w = channel.x_m, channel.h_m, channel.width_m
         a0 = channel.inlet_area_m2
+        check_constriction(channel, "Bernoulli")
         sep = find_separation(x, channel.area_m2, self.separation_coefficient)
         if not sep.area_m2 < a0:
             raise ValueError(

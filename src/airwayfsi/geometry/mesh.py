@@ -21,8 +21,11 @@ from contextlib import contextmanager
 import numpy as np
 import skfem
 
+from .._types import FloatArray
+from ..errors import AirwayFSIError, MeshError
 from .contour import LabelledContour
 from .invitro import InVitroGeometry
+from .polygon import points_in_polygon
 
 _GMSH_LOCK = threading.Lock()  # gmsh keeps global state
 
@@ -79,6 +82,10 @@ def _gmsh_model(name: str, size_min_m: float, size_max_m: float) -> Iterator[Non
             gmsh.option.setNumber("General.Terminal", 0)
             gmsh.model.add(name)
             yield
+        except AirwayFSIError:
+            raise
+        except Exception as err:  # gmsh reports its failures as a plain Exception
+            raise MeshError(f"gmsh could not mesh the {name} geometry: {err}") from err
         finally:
             gmsh.finalize()
 
@@ -96,6 +103,50 @@ def _read_triangles6() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     nodes = coords.reshape(-1, 3)[:, :2].T.copy()
     tri6 = index[np.asarray(enodes[k], dtype=np.int64).reshape(-1, 6).T]
     return nodes, tri6, index
+
+
+def size_field(distance_m: FloatArray, size_min_m: float, size_max_m: float,
+               refine_distance_m: float) -> FloatArray:
+    """The element size (m) of :func:`refine_around_point` at a distance (m) from the point:
+    ``size_min_m`` up to ``refine_distance_m``, growing linearly to ``size_max_m`` at four
+    times that distance."""
+    if refine_distance_m <= 0:
+        return np.full_like(np.asarray(distance_m, dtype=float), size_min_m)
+    t = np.clip((np.asarray(distance_m) - refine_distance_m) / (3.0 * refine_distance_m), 0, 1)
+    return np.asarray(size_min_m + t * (size_max_m - size_min_m))
+
+
+def estimate_triangles(polygon_m: FloatArray, size_min_m: float, size_max_m: float,
+                       refine_point_m: tuple[float, float] | None = None,
+                       refine_distance_m: float = 0.0, samples: int = 100) -> float:
+    """About how many triangles gmsh makes in a polygon (2, n) for a size field, before meshing.
+
+    ``N ≈ ∫ dA / (√3/4 s(x)²)``: the domain's area in units of the equilateral triangle of the
+    local size ``s`` (:func:`size_field`, or ``size_min_m`` everywhere without a refinement
+    point), by the midpoint rule on a ``samples × samples`` grid over the bounding box. Within
+    a factor of about 1.5 of gmsh's count (``tests/test_mesh_budget.py``).
+    """
+    lo = polygon_m.min(axis=1)
+    hi = polygon_m.max(axis=1)
+    hx, hy = (hi - lo) / samples
+    xs = lo[0] + hx * (np.arange(samples) + 0.5)
+    ys = lo[1] + hy * (np.arange(samples) + 0.5)
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.vstack([gx.ravel(), gy.ravel()])
+    inside = points_in_polygon(pts, polygon_m)
+    tri = np.sqrt(3.0) / 4.0
+    if refine_point_m is None:
+        s = np.full(int(inside.sum()), size_min_m)
+        return float(np.sum(hx * hy / (tri * s**2)))
+    d = np.hypot(pts[0, inside] - refine_point_m[0], pts[1, inside] - refine_point_m[1])
+    s = size_field(d, size_min_m, size_max_m, refine_distance_m)
+    grid = float(np.sum(hx * hy / (tri * s**2)))
+    # a refinement zone smaller than the grid cells: half the disk of radius 4·D around the
+    # point (a point on the boundary), integrated in r
+    r = np.linspace(0.0, 4.0 * refine_distance_m, 401)
+    ring = np.pi * r / (tri * size_field(r, size_min_m, size_max_m, refine_distance_m) ** 2)
+    zone = float(np.sum(0.5 * (ring[1:] + ring[:-1]) * np.diff(r)))
+    return max(grid, zone)
 
 
 def refine_around_point(point_tag: int, size_min_m: float, size_max_m: float,
@@ -262,9 +313,9 @@ def mesh_contour(
         pos = np.searchsorted(codes[order], want)
         if np.any(pos >= codes.size) or np.any(codes[order][np.minimum(pos, codes.size - 1)]
                                                != want):
-            raise RuntimeError(f"gmsh boundary {name!r} does not match the mesh facets")
+            raise MeshError(f"gmsh boundary {name!r} does not match the mesh facets")
         boundaries[name] = np.sort(order[pos])
     named = np.concatenate(list(boundaries.values()))
     if named.size != mesh.boundary_facets().size or np.unique(named).size != named.size:
-        raise RuntimeError("the named boundaries do not cover the mesh boundary exactly once")
+        raise MeshError("the named boundaries do not cover the mesh boundary exactly once")
     return mesh.with_boundaries(boundaries)

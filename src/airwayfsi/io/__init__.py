@@ -3,7 +3,9 @@
 * :mod:`.inputs`: the input files — channel profiles, labelled contours, polylines, masks
   (and the packaged default velum's files);
 * :mod:`.results`: result directories, written atomically — summary.json, config.json, CSV
-  tables, solid.vtu (ParaView) and the figures.
+  tables, solid.vtu (ParaView) and the figures;
+* :mod:`.safe`: which paths may be written (only what airwayfsi wrote is replaced) and the
+  all-or-nothing writes.
 """
 
 from .inputs import (
@@ -18,7 +20,6 @@ from .inputs import (
 )
 from .results import (
     ExtraFiles,
-    atomic_directory,
     curve_columns,
     write_csv,
     write_directory,
@@ -29,16 +30,29 @@ from .results import (
     write_sweep,
     write_vtu,
 )
+from .safe import (
+    MARKER,
+    atomic_directory,
+    check_case_file,
+    check_output_directory,
+    remove_stale_temporaries,
+    write_case_file,
+)
 
 __all__ = [
+    "MARKER",
     "ChannelProfile",
     "ExtraFiles",
     "atomic_directory",
+    "check_case_file",
+    "check_output_directory",
     "curve_columns",
     "read_channel_profile",
     "read_contour",
     "read_mask",
     "read_polyline",
+    "remove_stale_temporaries",
+    "write_case_file",
     "write_contour_csv",
     "write_csv",
     "write_default_palate_data",

@@ -43,6 +43,18 @@ from ..geometry.palate import (
     default_velum,
 )
 
+
+def _read_text(path: Path, error: type[ProfileError] | type[GeometryError], what: str) -> str:
+    """A file's text (UTF-8), or ``error`` naming the file: unreadable, or not text."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise error(f"cannot read {what} {path}: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise error(f"cannot read {what} {path}: not UTF-8 text (byte "
+                    f"{err.object[err.start]:#04x} at offset {err.start})") from None
+
+
 # --------------------------------------------------------------------------- channel profiles
 
 
@@ -84,10 +96,7 @@ def read_channel_profile(path: str | Path) -> ChannelProfile:
     lines starting with ``#`` are ignored. Raises :class:`ProfileError` naming the line.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise ProfileError(f"cannot read profile {p}: {err.strerror}") from None
+    text = _read_text(p, ProfileError, "profile")
     rows = [(i + 1, line) for i, line in enumerate(text.splitlines())
             if line.strip() and not line.lstrip().startswith("#")]
     if not rows:
@@ -182,10 +191,7 @@ def _close(xy: FloatArray, labels: list[str] | None, source: str) -> tuple[Float
 
 
 def _read_csv(path: Path, want_labels: bool) -> tuple[FloatArray, list[str] | None]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise GeometryError(f"cannot read {path}: {err.strerror}") from None
+    text = _read_text(path, GeometryError, "file")
     rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))
             if r and "".join(r).strip() and not r[0].lstrip().startswith("#")]
     if not rows:
@@ -220,9 +226,7 @@ def _read_csv(path: Path, want_labels: bool) -> tuple[FloatArray, list[str] | No
 
 def _read_json(path: Path) -> dict[str, Any]:
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as err:
-        raise GeometryError(f"cannot read {path}: {err.strerror}") from None
+        data = json.loads(_read_text(path, GeometryError, "file"))
     except json.JSONDecodeError as err:
         raise GeometryError(f"{path}: invalid JSON: {err}") from None
     if not isinstance(data, dict) or "x_mm" not in data or "y_mm" not in data:

@@ -2,7 +2,9 @@
 
 Everything for one result directory is written into a temporary sibling directory, which is
 renamed into place only when complete; on any failure the temporary directory is removed, so a
-result directory either holds a complete result or does not exist.
+result directory either holds a complete result or does not exist. Only an empty directory or
+one airwayfsi wrote is replaced (:mod:`.safe`); ``inputs`` (the case file) and ``force`` are
+passed on to :func:`~.safe.check_output_directory`.
 
 A case adds its own files through :class:`ExtraFiles` (tables and figures by file name), so
 the writers stay the same for every case.
@@ -13,11 +15,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
-import shutil
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,6 +30,10 @@ from ..coupling import Branch, CoupledSolution, SweepResult
 from ..fluid.base import FluidSolution
 from ..fluid.rnsp import RNSPResult
 from ..solid import Solid, SolidState
+from .safe import atomic_directory
+
+#: Paths of the inputs of a run (never replaced by its output).
+Inputs = Sequence[str | Path]
 
 
 @dataclass
@@ -58,26 +60,6 @@ def write_files(directory: Path, files: ExtraFiles | None) -> None:
         write_csv(directory / name, columns)
     for name, fig in files.figures.items():
         plotting.save(fig, directory / name)
-
-
-@contextmanager
-def atomic_directory(out: str | Path) -> Iterator[Path]:
-    """Yield a temporary directory that replaces ``out`` when the block succeeds."""
-    target = Path(out)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
-    try:
-        yield tmp
-        if target.exists():
-            old = target.with_name(f".{target.name}.old-{os.getpid()}")
-            target.rename(old)
-            tmp.rename(target)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
 
 
 def _clean(value: Any) -> Any:
@@ -214,10 +196,11 @@ def write_vtu(path: Path, solid: Solid, state: SolidState) -> None:
 
 def write_run(out: str | Path, solution: CoupledSolution, config: Config,
               solid: Solid | None, state: SolidState | None,
-              extra: dict[str, Any] | None = None, files: ExtraFiles | None = None) -> Path:
+              extra: dict[str, Any] | None = None, files: ExtraFiles | None = None,
+              inputs: Inputs = (), force: bool = False) -> Path:
     """Write one coupled steady state: summary.json, profile.csv, config.json, solid.vtu, PNGs,
     and the case's extra ``files``."""
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, inputs, force) as tmp:
         write_json(tmp / "summary.json", summary(solution, config, extra))
         write_json(tmp / "config.json", config.model_dump())
         write_csv(tmp / "profile.csv", {
@@ -251,11 +234,11 @@ def curve_columns(result: SweepResult) -> dict[str, Any]:
 
 def write_sweep(out: str | Path, result: SweepResult, config: Config,
                 extra: dict[str, Any] | None = None, files: ExtraFiles | None = None,
-                branch: Branch | None = None) -> Path:
+                branch: Branch | None = None, inputs: Inputs = (), force: bool = False) -> Path:
     """Write a sweep: curve.csv, summary.json (with failed points), config.json, fig-8/9 PNGs,
     the case's extra ``files``, and a continuation ``branch`` (``branch.csv`` and the
     ``continuation`` entry of the summary)."""
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, inputs, force) as tmp:
         write_csv(tmp / "curve.csv", curve_columns(result))
         write_json(tmp / "config.json", config.model_dump())
         failed = [{"pressure_drop_Pa": p.pressure_drop_Pa, "outcome": p.outcome,
@@ -281,7 +264,8 @@ def write_sweep(out: str | Path, result: SweepResult, config: Config,
 
 def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
                 extra: dict[str, Any], march: RNSPResult | None = None,
-                walls_m: tuple[np.ndarray, np.ndarray] | None = None) -> Path:
+                walls_m: tuple[np.ndarray, np.ndarray] | None = None, inputs: Inputs = (),
+                force: bool = False) -> Path:
     """Write a fluid-only run: summary.json, profile.csv and figures.
 
     profile.csv has ``x_m,h_m,p_Pa``, then ``tau_lower_Pa,tau_upper_Pa`` when the model gives
@@ -293,7 +277,7 @@ def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
                                **shear_columns(sol)}
     if walls_m is not None:
         columns.update({"y_lower_m": walls_m[0], "y_upper_m": walls_m[1]})
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, inputs, force) as tmp:
         write_json(tmp / "summary.json", fluid_summary(sol, extra))
         write_csv(tmp / "profile.csv", columns)
         plotting.save(plotting.fluid_figure(sol, h_m), tmp / "pressure.png")
@@ -307,10 +291,11 @@ def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
 
 
 def write_directory(out: str | Path, tables: dict[str, dict[str, Any]],
-                    documents: dict[str, dict[str, Any]]) -> Path:
+                    documents: dict[str, dict[str, Any]], inputs: Inputs = (),
+                    force: bool = False) -> Path:
     """Write a result directory of CSV ``tables`` and JSON ``documents`` (by file name),
     atomically (e.g. a parameter study's ``study.csv``, ``summary.json``, ``config.json``)."""
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, inputs, force) as tmp:
         for name, columns in tables.items():
             write_csv(tmp / name, columns)
         for name, data in documents.items():

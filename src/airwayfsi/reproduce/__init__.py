@@ -27,7 +27,8 @@ import numpy as np
 from .. import plotting
 from ..config import config_from_dict
 from ..errors import AirwayFSIError
-from ..io.results import atomic_directory, curve_columns, write_csv, write_files, write_json
+from ..io.results import curve_columns, write_csv, write_files, write_json
+from ..io.safe import atomic_directory, check_output_directory
 from .claims import Claim, check_claims
 from .report import key_numbers, markdown, to_html, versions
 from .runs import CaseRun, ReproduceSettings, run_case, sensitivity
@@ -36,13 +37,17 @@ __all__ = ["CaseRun", "Claim", "ReproduceSettings", "reproduce"]
 
 
 def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
-              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+              progress: Callable[[str], None] | None = None,
+              force: bool = False) -> dict[str, Any]:
     """Run everything and write the report into ``out`` (atomically); returns the key numbers.
 
+    ``out`` must be new, empty or an earlier result (``force``: any directory);
+    :class:`~airwayfsi.errors.OutputError` otherwise, before anything runs.
     A case whose solve fails (an :class:`~airwayfsi.errors.AirwayFSIError`: no convergence, a
     fluid-model failure) is listed under "Not run" with the reason; the rest goes on.
     """
     settings = settings or ReproduceSettings()
+    check_output_directory(out, force=force)  # before the computation
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     base = {"mesh": dict(settings.mesh)} if settings.mesh else {}
@@ -64,7 +69,7 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
     claims = check_claims(runs)
     numbers = key_numbers(runs, sens)
     say("writing the report")
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, force=force) as tmp:
         figs = _figures(runs, sens, tmp)
         elapsed = time.perf_counter() - t_start
         meta = {"run_time_s": elapsed, "versions": versions(), "skipped": skipped}

@@ -62,6 +62,10 @@ class Solid(Protocol):
         """Displacement nodes on a boundary: points (2, m) in m, dofs of u_x and u_y (m,)."""
         ...
 
+    def facet_basis(self, facets: np.ndarray) -> skfem.FacetBasis:
+        """The displacement basis on boundary facets, for loads assembled by a wall."""
+        ...
+
     def boundary_pressure_operator(self, boundary: str, x_nodes: np.ndarray) -> sp.csr_matrix:
         """``G`` (ndofs, n): load of the traction ``−p n`` for the pressure at ``x_nodes``."""
         ...

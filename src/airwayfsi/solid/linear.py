@@ -53,7 +53,9 @@ import scipy.sparse as sp
 import skfem
 from scipy.sparse.linalg import SuperLU, splu
 from skfem.helpers import ddot, div, dot, sym_grad
+from skfem.mapping import MappingIsoparametric
 
+from ..errors import SolveError
 from .base import PressureFunction, SolidState
 
 __all__ = [
@@ -129,6 +131,39 @@ class ElasticMaterial:
     def shear_modulus_Pa(self) -> float:
         """Shear modulus ``mu`` (second Lamé parameter, Pa)."""
         return lame_parameters(self.youngs_modulus_Pa, self.poisson_ratio)[1]
+
+
+# --------------------------------------------------------------------------- geometry mapping
+
+
+class RoundoffIsoparametricMapping(MappingIsoparametric):
+    """scikit-fem's isoparametric mapping, with an inverse that accepts round-off.
+
+    Facet bases locate their quadrature points in the reference element by Newton's method on
+    ``F(X) = x``. scikit-fem stops when the update's 1-norm over an element's points falls
+    below an absolute 1e-12; but ``x − F(X)`` cannot be computed more accurately than
+    ``ε·|x|`` (coordinates in m), which the inverse Jacobian maps to ``ε·|x|/h`` in the
+    reference element. For elements of size ``h`` well below ``|x|`` (a 25 µm element 25 mm
+    from the origin) that floor lies above 1e-12 and Newton never stops. Here each element's
+    tolerance is ``1e-12`` plus 64 times that floor; the points found are the same to
+    round-off.
+    """
+
+    def invF(self, x: np.ndarray, tind: np.ndarray | None = None,
+             newton_max_iters: int = 50, newton_tol: float = 1e-12) -> np.ndarray:
+        """Reference coordinates ``X`` (dim, nel, nq) of the global points ``x`` (m)."""
+        X = np.zeros(x.shape) + 0.5
+        scale = float(np.max(np.abs(x))) if x.size else 0.0
+        for _ in range(newton_max_iters):
+            F = self.F(X, tind)
+            invDF = self.invDF(X, tind)
+            dX = np.einsum("ijkl,jkl->ikl", invDF, x - F)
+            X = np.clip(X + dX, 0.0, 1.0)
+            floor = 64 * np.finfo(float).eps * scale * np.abs(invDF).sum(axis=(0, 1)).sum(-1)
+            if (np.linalg.norm(dX, 1, (0, 2)) < newton_tol + floor).all():
+                return X
+        raise RuntimeError(f"inverse isoparametric mapping: Newton did not converge in "
+                           f"{newton_max_iters} iterations (tolerance {newton_tol:g} + round-off)")
 
 
 # --------------------------------------------------------------------------- weak forms
@@ -370,14 +405,27 @@ class LinearElasticSolid:
                 return lu
         except RuntimeError:  # exactly singular pivot
             pass
-        return splu(scaled)
+        try:
+            return splu(scaled)
+        except RuntimeError as err:  # the constraints leave a rigid-body mode free
+            raise SolveError(
+                f"the solid's stiffness matrix is singular ({err}): the clamped and roller "
+                "boundaries must remove every rigid-body motion") from None
 
     def _facet_basis(self, boundary: str) -> skfem.FacetBasis:
         if boundary not in self._facet_bases:
-            self._facet_bases[boundary] = skfem.FacetBasis(
-                self.mesh, self._elem_u, facets=self._facets(boundary), intorder=FACET_INTORDER
-            )
+            self._facet_bases[boundary] = self.facet_basis(self._facets(boundary))
         return self._facet_bases[boundary]
+
+    def facet_basis(self, facets: np.ndarray) -> skfem.FacetBasis:
+        """Displacement basis on the given boundary facets (quadrature order
+        :data:`FACET_INTORDER`), with an inverse geometry mapping that stops at round-off
+        (:class:`RoundoffIsoparametricMapping`), so that small curved elements far from the
+        origin work."""
+        mapping = (RoundoffIsoparametricMapping(self.mesh, self.mesh.elem(), self.mesh.bndelem)
+                   if not self.mesh.affine else None)
+        return skfem.FacetBasis(self.mesh, self._elem_u, facets=facets, intorder=FACET_INTORDER,
+                                mapping=mapping)
 
     def _full(self, load_u: np.ndarray) -> np.ndarray:
         out = np.zeros((self.ndofs,) + load_u.shape[1:])

@@ -89,7 +89,7 @@ from ..._types import FloatArray
 from ...constants import AIR_DENSITY_KG_M3, AIR_VISCOSITY_PA_S
 from .._checks import int_in, zero_crossings
 from .._flow_rate import bernoulli_poiseuille_flow_rate, flow_rate_for_pressure_drop
-from ..base import Channel, FluidSolution, JacobianKind
+from ..base import Channel, FluidSolution, JacobianKind, check_constriction
 from ..bernoulli import Bernoulli
 from .march import (
     Backend,
@@ -283,6 +283,7 @@ class RNSP:
         grid = self.march_grid(channel)
         if dp == 0.0:
             return self._at_rest(channel, grid, outlet_pressure_Pa), None
+        check_constriction(channel, "RNS/P")
         ev = _Evaluator(self, channel, grid)
         q, march, iterations = self._root(ev, dp)
         return self._assemble(channel, grid, ev, march, q, dp, outlet_pressure_Pa,

@@ -30,7 +30,7 @@ LAYERS: dict[str, int] = {
     "cases": 6,
     "studies": 7, "reproduce": 7,
     "cli": 8,
-    "": 9,
+    "": 9, "__main__": 9,
 }
 
 

@@ -175,7 +175,7 @@ def sweep(
         except CouplingError as err:
             spent += err.iterations
             sol, failure = None, err
-            message = f"at Δp = {dp:g} Pa: {err}"
+            message = str(err)  # names the point's Δp
             if history and not isinstance(err, ClosureError):
                 # retry with smaller steps: converge intermediate Δp values first
                 for parts in (2, 4, 8):

@@ -123,30 +123,40 @@ def estimate_triangles(polygon_m: FloatArray, size_min_m: float, size_max_m: flo
 
     ``N ≈ ∫ dA / (√3/4 s(x)²)``: the domain's area in units of the equilateral triangle of the
     local size ``s`` (:func:`size_field`, or ``size_min_m`` everywhere without a refinement
-    point), by the midpoint rule on a ``samples × samples`` grid over the bounding box. Within
-    a factor of about 1.5 of gmsh's count (``tests/test_mesh_budget.py``).
+    point), by the midpoint rule on a ``samples × samples`` grid over the bounding box, and on
+    a second grid as fine over the square of half-side ``4·refine_distance_m`` around the
+    refinement point (so a zone smaller than the first grid's cells still counts). gmsh's
+    counts are 1.0–1.1 times it on the in-vitro and velum meshes (``tests/test_mesh_budget.py``).
     """
+    tri = np.sqrt(3.0) / 4.0
     lo = polygon_m.min(axis=1)
     hi = polygon_m.max(axis=1)
-    hx, hy = (hi - lo) / samples
-    xs = lo[0] + hx * (np.arange(samples) + 0.5)
-    ys = lo[1] + hy * (np.arange(samples) + 0.5)
-    gx, gy = np.meshgrid(xs, ys)
-    pts = np.vstack([gx.ravel(), gy.ravel()])
-    inside = points_in_polygon(pts, polygon_m)
-    tri = np.sqrt(3.0) / 4.0
+
+    def cells(a: FloatArray, b: FloatArray) -> tuple[FloatArray, float]:
+        hx, hy = (b - a) / samples
+        xs = a[0] + hx * (np.arange(samples) + 0.5)
+        ys = a[1] + hy * (np.arange(samples) + 0.5)
+        gx, gy = np.meshgrid(xs, ys)
+        pts = np.vstack([gx.ravel(), gy.ravel()])
+        return pts[:, points_in_polygon(pts, polygon_m)], float(hx * hy)
+
+    pts, area = cells(lo, hi)
     if refine_point_m is None:
-        s = np.full(int(inside.sum()), size_min_m)
-        return float(np.sum(hx * hy / (tri * s**2)))
-    d = np.hypot(pts[0, inside] - refine_point_m[0], pts[1, inside] - refine_point_m[1])
-    s = size_field(d, size_min_m, size_max_m, refine_distance_m)
-    grid = float(np.sum(hx * hy / (tri * s**2)))
-    # a refinement zone smaller than the grid cells: half the disk of radius 4·D around the
-    # point (a point on the boundary), integrated in r
-    r = np.linspace(0.0, 4.0 * refine_distance_m, 401)
-    ring = np.pi * r / (tri * size_field(r, size_min_m, size_max_m, refine_distance_m) ** 2)
-    zone = float(np.sum(0.5 * (ring[1:] + ring[:-1]) * np.diff(r)))
-    return max(grid, zone)
+        return float(pts.shape[1] * area / (tri * size_min_m**2))
+    centre = np.asarray(refine_point_m, dtype=float)
+    half = 4.0 * refine_distance_m
+
+    def count(p: FloatArray, a: float) -> float:
+        d = np.hypot(p[0] - centre[0], p[1] - centre[1])
+        return float(np.sum(a / (tri * size_field(d, size_min_m, size_max_m,
+                                                  refine_distance_m) ** 2)))
+
+    zone_lo, zone_hi = np.maximum(lo, centre - half), np.minimum(hi, centre + half)
+    if half <= 0 or np.any(zone_hi <= zone_lo):
+        return count(pts, area)
+    outside = np.any((pts < zone_lo[:, None]) | (pts > zone_hi[:, None]), axis=0)
+    fine, fine_area = cells(zone_lo, zone_hi)
+    return count(pts[:, outside], area) + count(fine, fine_area)
 
 
 def refine_around_point(point_tag: int, size_min_m: float, size_max_m: float,

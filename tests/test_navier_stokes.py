@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -315,7 +316,7 @@ def test_rnsp_matches_navier_stokes_on_slender_bump(reynolds: float) -> None:
         p_ns = at(xbar, ns.pressure_Pa, xb) / ps
         p_rn = at(xr, rn.pressure_Pa, xb) / ps
         out.append((xb, p_ns, p_rn))
-        assert abs(p_rn / p_ns - 1.0) < 0.05, (xb, p_ns, p_rn)
+        assert abs(p_rn / p_ns - 1.0) < 0.03, (xb, p_ns, p_rn)  # 2.9 % at most (Re = 400)
     # The notes' NS prototype (400 × 40 cells; top-wall pressure relative to x = −4 h0).
     notes_ns = {100.0: (-3.763, -4.211, -5.409), 400.0: (-2.242, -1.460, -1.603)}[reynolds]
     p_top = (ns.pressure_upper_Pa - at(xbar, ns.pressure_upper_Pa, -4.0)) / ps
@@ -337,3 +338,24 @@ def test_rnsp_matches_navier_stokes_on_slender_bump(reynolds: float) -> None:
         f"p(10), p(20) NS/RNSP {out}; tau(0) NS mean {tau_ns:.3f} RNSP {tau_rn:.3f}; "
         f"top-wall p(0, 10, 20) rel. x=-4: {[at(xbar, p_top, xb) for xb in (0, 10, 20)]}"
     )
+
+
+@pytest.mark.slow
+def test_strongly_separated_reference_is_reproduced() -> None:
+    """The Navier–Stokes numbers behind tests/test_rnsp.py's FLARE test (a = 0.6, λ = 2.5 h0,
+    Re = 1000): bump-wall separation and reattachment within 0.05 h0, p(30 h0) within 0.2 %."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_rnsp import NS_STRONG_BUBBLE
+
+    xbar = np.linspace(-10.0, 40.0, 1001)
+    ns = solve_bump(xbar, 0.6, 2.5, 1000.0, mesh_size=0.2, cells_across=10, inlet_length_m=0.0,
+                    outlet_length_m=20 * H0)
+    assert ns.separation_lower_x_m is not None and ns.reattachment_lower_x_m is not None
+    assert ns.separation_lower_x_m / H0 == pytest.approx(NS_STRONG_BUBBLE["separation"], abs=0.05)
+    assert ns.reattachment_lower_x_m / H0 == pytest.approx(NS_STRONG_BUBBLE["reattachment"],
+                                                            abs=0.05)
+    p = ns.pressure_Pa / ns.pressure_scale_Pa
+    p30 = float(np.interp(30.0, xbar, p) - np.interp(-4.0, xbar, p))
+    assert p30 == pytest.approx(NS_STRONG_BUBBLE["p30"], rel=2e-3)

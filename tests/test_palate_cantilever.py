@@ -47,8 +47,10 @@ def tip_deflection(tmp: Path, length_mm: float, thickness_mm: float, size_mm: fl
 
 
 def test_slender_flap_matches_beam_theory(tmp_path: Path) -> None:
-    """L/t = 20: within 0.3 % of Euler–Bernoulli q L⁴/(8 E' I), E' = E/(1 − ν²), and of
-    Timoshenko (+ q L²/(2 κ G t)), and converging: successive changes shrink by > 2×."""
+    """L/t = 20: within 0.1 % of Euler–Bernoulli q L⁴/(8 E' I), E' = E/(1 − ν²) (0.0003 %,
+    0.067 % and 0.092 % measured at h = t/2, t/4, t/8), within 0.3 % of Timoshenko
+    (+ q L²/(2 κ G t), κ = 5/6; 0.19–0.29 %), and converging: successive changes shrink
+    by > 2×."""
     length, thick = 20.0, 1.0
     e_prime = E / (1 - NU**2)
     inertia = (thick * 1e-3) ** 3 / 12
@@ -56,7 +58,7 @@ def test_slender_flap_matches_beam_theory(tmp_path: Path) -> None:
     shear = P * (length * 1e-3) ** 2 / (2 * (5 / 6) * E / (2 * (1 + NU)) * thick * 1e-3)
     sizes = [0.5, 0.25, 0.125]
     tips = np.array([-tip_deflection(tmp_path, length, thick, h) for h in sizes])
-    assert np.all(np.abs(tips / euler - 1) < 3e-3)
+    assert np.all(np.abs(tips / euler - 1) < 1e-3)
     assert np.all(np.abs(tips / (euler + shear) - 1) < 3e-3)
     changes = np.abs(np.diff(tips))
     assert changes[1] < 0.5 * changes[0]

@@ -60,7 +60,7 @@ def test_mask_contour_area_and_perimeter(a_px: float, b_px: float) -> None:
     0.05·P·a of the exact one (a twentieth of a one-pixel band around the perimeter P), its
     perimeter 4–7 % too long (the known excess of 8-direction chains); after the default
     1-pixel smoothing the area is within 0.1·P·a (the attachment's ends are corners, not
-    smoothed across) and the perimeter within 2 a."""
+    smoothed across) and the perimeter within 0.42 % (measured 0.41 %, 0.30 % and 0.03 %)."""
     px = 0.1
     a = px * 1e-3
     raw = mask_contour(ellipse_image(a_px, b_px), px, a_px, b_px)
@@ -70,7 +70,7 @@ def test_mask_contour_area_and_perimeter(a_px: float, b_px: float) -> None:
     assert 0.04 < perimeter(raw.points_m) / perim - 1 < 0.07
     smooth = smooth_and_resample(raw, 0.5 * a, smoothing_m=a, corner_angle_deg=None)
     assert abs(signed_area(smooth.points_m) - area) <= 0.1 * perim * a
-    assert abs(perimeter(smooth.points_m) - perim) <= 2 * a
+    assert abs(perimeter(smooth.points_m) / perim - 1) < 4.2e-3
     labels = {lab for lab, _, _ in smooth.runs()}
     assert labels == {"attached", "airway", "other"}
 

@@ -342,3 +342,20 @@ def _bump_csv(tmp: Path) -> Path:
     p.write_text("x_m,h_m\n" + "".join(f"{float(a)!r},{float(b)!r}\n"
                                         for a, b in zip(x, h, strict=True)))
     return p
+
+
+def test_a_read_only_cache_warns_and_runs(monkeypatch: pytest.MonkeyPatch,
+                                          tmp_path: Path) -> None:
+    """As root a directory is never read-only to the process, so the store's failure is
+    simulated: a PermissionError from the cache gives a warning and a run without the cache."""
+    from airwayfsi.cache import OperatorCache
+
+    def refuse(self: OperatorCache, key: str, matrix: np.ndarray) -> Path:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(OperatorCache, "store", refuse)
+    case = af.build_case(config_from_dict({**tomllike(COARSE), "coupling": {
+        "operator": "compliance", "cache_dir": str(tmp_path)}}))
+    assert case.compliance_source == "built (cache miss)" and case.cache is None
+    assert "Permission denied" in case.warnings[0]
+    assert case.solve().converged

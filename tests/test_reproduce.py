@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import csv
 import json
+import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from airwayfsi.reproduce import ReproduceSettings, reproduce
+import airwayfsi as af
+from airwayfsi.config import config_from_dict
+from airwayfsi.reproduce import QUICK, reproduce
 
-QUICK = ReproduceSettings(sweep_points=5, mesh={"size_min_m": 4e-4, "size_max_m": 2e-3},
-                          youngs_moduli_Pa=(5e4, 8e5), gaps_m=(0.8e-3, 1.1e-3),
-                          separation_coefficients=(1.05, 1.2))
 SECTIONS = ["## Table 1: the paper's parameters and the values used", "## Assumptions",
             "## Claims of the paper, checked", "## Results at Table 1",
             "## Sensitivity (in-vitro, Δp = 600 Pa)", "## Figures",
@@ -60,13 +62,73 @@ def test_report_has_every_section_and_figure(quick_run: tuple[Path, dict[str, ob
     json.loads((out / "numbers.json").read_text())
 
 
-def test_two_runs_give_identical_csvs(quick_run: tuple[Path, dict[str, object]],
-                                      tmp_path: Path) -> None:
+def test_two_runs_give_identical_files(quick_run: tuple[Path, dict[str, object]],
+                                       tmp_path: Path) -> None:
+    """A second run, in its own process through the command line, writes byte-identical CSVs
+    (subfolders included) and numbers.json."""
     out, _ = quick_run
     again = tmp_path / "again"
-    reproduce(again, QUICK)
-    for f in sorted(out.glob("*.csv")):
-        assert (again / f.name).read_bytes() == f.read_bytes(), f.name
+    r = subprocess.run([sys.executable, "-m", "airwayfsi", "reproduce", "--quick", "--out",
+                        str(again)], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    files = sorted(p.relative_to(out) for p in out.rglob("*.csv"))
+    assert Path("palate_table1/contour.csv") in files and len(files) >= 9
+    assert files == sorted(p.relative_to(again) for p in again.rglob("*.csv"))
+    for f in [*files, Path("numbers.json")]:
+        assert (again / f).read_bytes() == (out / f).read_bytes(), f
+
+
+def test_rigid_flow_rate_is_the_closed_form(quick_run: tuple[Path, dict[str, object]]) -> None:
+    """Not from the code: with rigid walls Bernoulli's flow rate at Table 1 is
+    φ = A_s sqrt(2Δp / (ρ(1 − A_s²/A0²))), A_s = c·w·hc, A0 = w(2R + hc) (the fluid grid has a
+    node at the cylinder's top)."""
+    _, numbers = quick_run
+    row = numbers["in-vitro, Bernoulli"]
+    assert isinstance(row, dict)
+    r, hc, w, dp, c, rho = 0.0125, 1.1e-3, 0.025, 600.0, 1.05, 1.2
+    a_s, a_0 = c * w * hc, w * (2 * r + hc)
+    phi = a_s * math.sqrt(2 * dp / (rho * (1 - (a_s / a_0) ** 2)))
+    assert row["flow_rate_rigid_m3_s"] == pytest.approx(phi, rel=1e-12)
+
+
+COARSE = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3, "refine_distance_m": 3e-3}}
+
+
+def narrowing(sol: af.CoupledSolution) -> float:
+    return 1.0 - sol.constriction_height_m / sol.constriction_height_rest_m
+
+
+def test_narrowing_does_not_depend_on_the_width() -> None:
+    """Not from the code: the wall pressure depends on h/H0 only and the solid is plane strain,
+    so doubling w leaves the narrowing unchanged and doubles φ (exact to round-off)."""
+    a = af.build_case(config_from_dict(COARSE)).solve()
+    b = af.build_case(config_from_dict({**COARSE, "geometry": {"width_m": 0.05}})).solve()
+    assert narrowing(b) == pytest.approx(narrowing(a), rel=1e-10)
+    assert b.fluid.flow_rate_m3_s == pytest.approx(2 * a.fluid.flow_rate_m3_s, rel=1e-12)
+
+
+def test_narrowing_is_invariant_under_scaling_every_length() -> None:
+    """Not from the code: R, hc, w and the mesh sizes × k at the same Δp and E: the pressure is
+    unchanged, the displacement ∝ p R/E scales with k, so the narrowing d/hc is unchanged and
+    φ ∝ k² (gmsh makes the same mesh, scaled)."""
+    k = 2.0
+    scaled = {"geometry": {"radius_m": 0.0125 * k, "gap_m": 1.1e-3 * k, "width_m": 0.025 * k},
+              "mesh": {name: v * k for name, v in COARSE["mesh"].items()}}
+    a = af.build_case(config_from_dict(COARSE)).solve()
+    b = af.build_case(config_from_dict(scaled)).solve()
+    assert narrowing(b) == pytest.approx(narrowing(a), rel=1e-10)
+    assert b.fluid.flow_rate_m3_s == pytest.approx(k**2 * a.fluid.flow_rate_m3_s, rel=1e-12)
+
+
+@pytest.mark.parametrize("mesh", [COARSE, {}])
+def test_default_tolerance_is_converged(mesh: dict[str, dict[str, float]]) -> None:
+    """The default displacement tolerance 1e-9 gives the constriction height of a 1e-12 solve
+    to 1e-12 relative (docs/assumptions.md; measured 4e-16 coarse, 0 default mesh)."""
+    a = af.build_case(config_from_dict(mesh)).solve()
+    b = af.build_case(config_from_dict({**mesh, "coupling": {
+        "tolerance_displacement": 1e-12, "operator": "compliance"}})).solve()
+    assert a.constriction_height_m == pytest.approx(b.constriction_height_m, rel=1e-12)
+    assert a.fluid.flow_rate_m3_s == pytest.approx(b.fluid.flow_rate_m3_s, rel=1e-12)
 
 
 REFERENCE = Path(__file__).parent / "data" / "reproduction_reference.json"

@@ -159,14 +159,14 @@ def test_t2_contraction_develops_to_gap_h() -> None:
 # --------------------------------------------------------------------------------------------
 # T3, T4: structural invariances
 # --------------------------------------------------------------------------------------------
-@pytest.mark.parametrize(("ell", "tol"), [(0.01, 1e-12), (1e-3, 1e-8)])
+@pytest.mark.parametrize(("ell", "tol"), [(0.01, 1e-12), (1e-3, 1e-10)])
 def test_t3_transposition_invariance(ell: float, tol: float) -> None:
     """Only H(x) matters: a one-sided bump, the same bump on the other wall and a symmetric
     pair give the same pressure, wall shear and u(η), also through a separation bubble.
 
     The symmetric split rebuilds H = h0 − g/2 − g/2 with a 1e-16 round-off difference; the
-    attached case keeps it at machine precision, while the single FLARE march amplifies it
-    ~1e5-fold near reattachment (ℓ = 1e-3), hence the looser tolerance there.
+    attached case keeps it at machine precision (2.6e-13 measured), while the FLARE march
+    amplifies it near reattachment (ℓ = 1e-3: 4.9e-11 measured), within the notes' 1e-10.
     """
     xi, gap = gaussian_gap(0.3, ell, points_per_ell=100, end=4.0)
     ref = scaled_channel(xi, gap, split="lower", n_eta=100)
@@ -467,6 +467,42 @@ def test_t12_downstream_pressure_against_navier_stokes(
     np.testing.assert_allclose(pressures_in_h0_units(r)[1:], p_ns, rtol=5e-2)
     tau0 = float(np.interp(0.0, r.x_m / r.reference_gap_m, r.tau_lower_scaled))
     assert tau0 == pytest.approx(0.5 * sum(tau0_ns), rel=5e-2)
+
+
+#: Navier–Stokes on the bump a = 0.6, λ = 2.5 h0 at Re = 1000 (mesh_size 0.2, 10 cells across,
+#: inlet at −10 h0, outlet 20 h0 past 40 h0): bump-wall separation and reattachment (h0) and the
+#: mean wall pressure relative to x = −4 h0 at 30 h0 (ρU0²). Re-computed by
+#: tests/test_navier_stokes.py::test_strongly_separated_reference_is_reproduced (slow).
+NS_STRONG_BUBBLE = {"separation": 0.933, "reattachment": 8.888, "p30": -2.0061}
+
+
+def test_flare_in_a_strongly_separated_bump_against_navier_stokes() -> None:
+    """FLARE in effect: a bump a = 0.6, λ = 2.5 h0 at Re = 1000, reversed flow 14 % of the
+    inlet bulk velocity. Against Navier–Stokes: the recovered pressure at 30 h0 within 3 %
+    (−2.007 against −2.006) and reattachment later than NS's by less than a factor 1.6 (13.19
+    against 8.89 h0: RNS/P's bubble is longer here, as FLARE drops the reversed convection).
+
+    Mutations this kills (checked): FLARE off (``flare=False``, convection ``u u_ξ`` kept in
+    reversed flow) — the march fails inside the bubble; the switch ``max(u, 0)`` replaced by
+    ``|u|`` — reattachment moves to 17.1 h0 (a factor 1.92) and p(30 h0) to −1.675 (16.5 % off).
+    """
+    re, lam, a = 1000.0, 2.5, 0.6
+    ell = lam / re
+    dx = ell / 100.0
+    xi = -4.0 * ell + dx * np.arange(int(round((30.0 / re + 4.0 * ell) / dx)) + 1)
+    gap = 1.0 - a * np.exp(-((xi / ell) ** 2))
+    r = scaled_channel(xi, gap, reynolds=re, n_eta=100)
+    assert float(r.velocity_scaled.min()) < -0.1  # strongly reversed flow
+    assert r.flare_active.sum() > 100
+    assert r.separation_x_m is not None and r.reattachment_x_m is not None
+    xh = r.x_m / r.reference_gap_m
+    p = r.pressure_scaled - np.interp(-4.0, xh, r.pressure_scaled)
+    p30 = float(np.interp(30.0, xh, p))
+    assert abs(p30 / NS_STRONG_BUBBLE["p30"] - 1.0) < 0.03, p30
+    ratio = r.reattachment_x_m / r.reference_gap_m / NS_STRONG_BUBBLE["reattachment"]
+    assert 1.0 < ratio < 1.6, ratio
+    with pytest.raises(RNSPConvergenceError):
+        scaled_channel(xi, gap, reynolds=re, n_eta=100, flare=False)
 
 
 @pytest.mark.slow

@@ -487,13 +487,10 @@ def reproduce(
 
     Exits with 4 if a case could not be run (it is listed in the report).
     """
-    from .reproduce import ReproduceSettings
+    from .reproduce import QUICK, ReproduceSettings
     from .reproduce import reproduce as run_reproduction
 
-    settings = (ReproduceSettings(sweep_points=5, mesh={"size_min_m": 4e-4, "size_max_m": 2e-3},
-                                  youngs_moduli_Pa=(5e4, 8e5), gaps_m=(0.8e-3, 1.1e-3),
-                                  separation_coefficients=(1.05, 1.2))
-                if quick else ReproduceSettings())
+    settings = QUICK if quick else ReproduceSettings()
     t0 = time.perf_counter()
     _check_out(out, [], force)
     with _guard(), console.status("reproducing") as status:

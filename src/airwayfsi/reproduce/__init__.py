@@ -31,9 +31,9 @@ from ..io.results import curve_columns, write_csv, write_files, write_json
 from ..io.safe import atomic_directory, check_output_directory
 from .claims import Claim, check_claims
 from .report import key_numbers, markdown, to_html, versions
-from .runs import CaseRun, ReproduceSettings, run_case, sensitivity
+from .runs import QUICK, CaseRun, ReproduceSettings, run_case, sensitivity
 
-__all__ = ["CaseRun", "Claim", "ReproduceSettings", "reproduce"]
+__all__ = ["QUICK", "CaseRun", "Claim", "ReproduceSettings", "reproduce"]
 
 
 def reproduce(out: str | Path, settings: ReproduceSettings | None = None,

@@ -47,6 +47,13 @@ class ReproduceSettings:
     palate: bool = True
 
 
+#: A smoke test of the whole reproduction (``airwayfsi reproduce --quick``): coarse meshes,
+#: five sweep points, two values per sensitivity panel.
+QUICK = ReproduceSettings(sweep_points=5, mesh={"size_min_m": 4e-4, "size_max_m": 2e-3},
+                          youngs_moduli_Pa=(5e4, 8e5), gaps_m=(0.8e-3, 1.1e-3),
+                          separation_coefficients=(1.05, 1.2))
+
+
 @dataclass
 class CaseRun:
     """One case of the reproduction: its configuration, the built case, the Table 1 state and

@@ -129,7 +129,7 @@ def test_init_replaces_only_a_case_file(tmp_path: Path) -> None:
     other = tmp_path / "notes.toml"
     other.write_text("title = 'mine'\n")
     r = runner.invoke(app, ["init", "invitro", "--out", str(other), "--force"])
-    assert r.exit_code == 2 and "not an airwayfsi case file" in r.output
+    assert r.exit_code == 2 and "not written by airwayfsi init" in r.output
     assert other.read_text() == "title = 'mine'\n"
     ours = tmp_path / "case.toml"
     assert runner.invoke(app, ["init", "invitro", "--out", str(ours)]).exit_code == 0

@@ -388,24 +388,32 @@ def _fluid_config(model: str, dp: float | None, c: float, rho: float, mu: float,
 
 @app.command()
 def init(
-    case: Annotated[str, typer.Argument(help="Which example: invitro or palate.")] = "invitro",
+    case: Annotated[str, typer.Argument(
+        help="What to write: a case file (invitro, palate) or an example channel profile for "
+        "`airwayfsi fluid` (channel: x_m,h_m; walls: x_m,y_lower_m,y_upper_m).")] = "invitro",
     out: Annotated[Path | None, typer.Option("--out", "-o", help="File to write "
-                                             "(default CASE.toml; '-' prints).")] = None,
-    force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
+                                             "(default CASE.toml or CASE.csv; '-' prints).")]
+    = None,
+    force: Annotated[bool, typer.Option(
+        help="Overwrite an existing file that airwayfsi init wrote.")] = False,
 ) -> None:
-    """Write a commented example case file.
+    """Write a commented example case file, or an example channel profile.
 
-    An existing file is replaced only with --force, and only if it is an airwayfsi case file.
+    An existing file is replaced only with --force, and only if airwayfsi init wrote it.
     """
     from .io import write_case_file
+    from .io.inputs import EXAMPLE_PROFILES, example_profile
 
     with _guard():
-        text = example_toml(case)
-    config_from_dict(__import__("tomllib").loads(text))  # the example must validate
+        if case in EXAMPLE_PROFILES:
+            text, suffix = example_profile(case), ".csv"
+        else:
+            text, suffix = example_toml(case), ".toml"
+            config_from_dict(__import__("tomllib").loads(text))  # the example must validate
     if out is not None and str(out) == "-":
         typer.echo(text, nl=False)
         return
-    path = out or Path(f"{case}.toml")
+    path = out or Path(f"{case}{suffix}")
     with _guard():
         write_case_file(path, text, force)
     console.print(f"wrote {path}")

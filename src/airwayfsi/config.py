@@ -373,7 +373,8 @@ def example_toml(case: str = "invitro") -> str:
     """A commented example case file listing every parameter with its default and meaning."""
     titles = {"invitro": "the in-vitro setup", "palate": "the soft palate (velum) case"}
     if case not in titles:
-        raise ConfigError(f"unknown case {case!r}; available: {', '.join(titles)}")
+        raise ConfigError(f"unknown case {case!r}; available: {', '.join(titles)} (and the "
+                          "example profiles channel, walls)")
     cfg = config_from_dict({"case": case})
     out = [
         f"# airwayfsi case file: {titles[case]} of Chouly et al. (Table 1).",

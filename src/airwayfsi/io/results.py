@@ -29,7 +29,7 @@ from ..config import Config
 from ..coupling import Branch, CoupledSolution, SweepResult
 from ..fluid.base import FluidSolution
 from ..fluid.rnsp import RNSPResult
-from ..solid import Solid, SolidState
+from ..solid import Solid, SolidState, max_displacement
 from .safe import atomic_directory
 
 #: Paths of the inputs of a run (never replaced by its output).
@@ -93,8 +93,14 @@ def write_csv(path: Path, columns: dict[str, Any]) -> None:
 
 
 def summary(solution: CoupledSolution, config: Config | None,
-            extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The ``summary.json`` content of a coupled solution."""
+            extra: dict[str, Any] | None = None,
+            max_displacement_m: float | None = None) -> dict[str, Any]:
+    """The ``summary.json`` content of a coupled solution.
+
+    ``max_displacement_m`` is the largest nodal displacement ``|u|`` of the solid (None without
+    one); ``max_gap_change_m`` the largest ``|d|`` on the fluid grid and
+    ``max_gap_reduction_m`` the largest ``d`` (narrowing positive).
+    """
     f = solution.fluid
     data: dict[str, Any] = {
         "pressure_drop_Pa": solution.pressure_drop_Pa,
@@ -107,7 +113,8 @@ def summary(solution: CoupledSolution, config: Config | None,
         "constriction_x_m": f.constriction_x_m,
         "separation_x_m": f.separation_x_m,
         **shear_summary(f),
-        "max_displacement_m": float(np.max(np.abs(solution.displacement_m))),
+        "max_displacement_m": max_displacement_m,
+        "max_gap_change_m": float(np.max(np.abs(solution.displacement_m))),
         "max_gap_reduction_m": float(np.max(solution.displacement_m)),
         "converged": solution.converged,
         "iterations": solution.iterations,
@@ -125,15 +132,14 @@ def summary(solution: CoupledSolution, config: Config | None,
 
 
 def shear_summary(sol: FluidSolution) -> dict[str, Any]:
-    """``reattachment_x_m``, ``wall_shear_max_Pa`` and ``flare_active`` (any station) of a
-    fluid solution; None where the model does not provide them (e.g. Bernoulli)."""
-    tau_max = sol.extras.get("wall_shear_max_Pa")
-    if tau_max is None and sol.wall_shear_lower_Pa is not None:
-        walls = [t for t in (sol.wall_shear_lower_Pa, sol.wall_shear_upper_Pa) if t is not None]
-        tau_max = float(np.nanmax(np.maximum.reduce(walls)))
+    """``reattachment_x_m``, ``wall_shear_max_Pa`` with where it is (``wall_shear_max_x_m``;
+    the model's own peak, which for RNS/P excludes the singular shear at its domain start) and
+    ``flare_active`` (any station) of a fluid solution; None where the model does not provide
+    them (e.g. Bernoulli)."""
     return {
         "reattachment_x_m": sol.reattachment_x_m,
-        "wall_shear_max_Pa": tau_max,
+        "wall_shear_max_Pa": sol.extras.get("wall_shear_max_Pa"),
+        "wall_shear_max_x_m": sol.extras.get("wall_shear_max_x_m"),
         "flare_active": None if sol.flare_active is None else bool(np.any(sol.flare_active)),
     }
 
@@ -201,7 +207,9 @@ def write_run(out: str | Path, solution: CoupledSolution, config: Config,
     """Write one coupled steady state: summary.json, profile.csv, config.json, solid.vtu, PNGs,
     and the case's extra ``files``."""
     with atomic_directory(out, inputs, force) as tmp:
-        write_json(tmp / "summary.json", summary(solution, config, extra))
+        umax = (max_displacement(solid, state.displacement)
+                if solid is not None and state is not None else None)
+        write_json(tmp / "summary.json", summary(solution, config, extra, umax))
         write_json(tmp / "config.json", config.model_dump())
         write_csv(tmp / "profile.csv", {
             "x_m": solution.x_m, "h_rest_m": solution.h_rest_m, "h_m": solution.gap_m,

@@ -17,8 +17,9 @@ leaves that sibling behind: the next run to the same place removes such leftover
 hold the marker and the process that made them is gone. Directories and files are created
 with the user's umask.
 
-Case files (``init``) follow the same rule for one file (:func:`check_case_file`): an existing
-file is replaced only with ``force`` and only if it is an airwayfsi case file.
+Files written by ``init`` (case files, example profiles) follow the same rule for one file
+(:func:`check_case_file`): an existing file is replaced only with ``force`` and only if airwayfsi
+wrote it (its first line begins with :data:`OWN_FILE_PREFIX`).
 """
 
 from __future__ import annotations
@@ -35,8 +36,8 @@ from ..errors import OutputError
 
 #: The marker file of every result directory airwayfsi writes.
 MARKER = ".airwayfsi-result"
-#: The first line of every case file ``airwayfsi init`` writes.
-CASE_FILE_HEADER = "# airwayfsi case file"
+#: How the first line of every file ``airwayfsi init`` writes begins (case files, profiles).
+OWN_FILE_PREFIX = "# airwayfsi "
 
 
 def _umask() -> int:
@@ -162,8 +163,9 @@ def atomic_directory(out: str | Path, inputs: Sequence[str | Path] = (),
 
 
 def check_case_file(path: str | Path, force: bool = False) -> Path:
-    """Raise :class:`OutputError` unless a case file may be written at ``path``: a new file,
-    or (with ``force``) an existing airwayfsi case file; never a directory or another file."""
+    """Raise :class:`OutputError` unless a case file (or example profile) may be written at
+    ``path``: a new file, or (with ``force``) an existing one airwayfsi wrote; never a
+    directory or another file."""
     target = Path(path)
     if target.is_dir():
         raise OutputError(f"--out {target} is a directory; give the path of the case file to "
@@ -175,9 +177,9 @@ def check_case_file(path: str | Path, force: bool = False) -> Path:
             first = target.read_text(encoding="utf-8").split("\n", 1)[0]
         except (OSError, UnicodeDecodeError):
             first = ""
-        if target.is_symlink() or not first.startswith(CASE_FILE_HEADER):
-            raise OutputError(f"{target} is not an airwayfsi case file (its first line is not "
-                              f"{CASE_FILE_HEADER!r}); airwayfsi does not replace it")
+        if target.is_symlink() or not first.startswith(OWN_FILE_PREFIX):
+            raise OutputError(f"{target} was not written by airwayfsi init (its first line does "
+                              f"not begin with {OWN_FILE_PREFIX!r}); airwayfsi does not replace it")
     _check_writable(target.parent, f"--out {target}")
     return target
 

@@ -8,7 +8,7 @@ linear, so that the walls can build its compliance operator).
 
 from .base import LinearSolid, PressureFunction, Solid, SolidState
 from .boundary import BoundaryChain, boundary_loop
-from .diagnostics import max_principal_strain, small_deformation_check
+from .diagnostics import max_displacement, max_principal_strain, small_deformation_check
 from .linear import ElasticMaterial, ElementKind, LinearElasticSolid, lame_parameters
 
 __all__ = [
@@ -22,6 +22,7 @@ __all__ = [
     "SolidState",
     "boundary_loop",
     "lame_parameters",
+    "max_displacement",
     "max_principal_strain",
     "small_deformation_check",
 ]

@@ -16,6 +16,17 @@ from .._types import FloatArray
 from .base import Solid
 
 
+def max_displacement(solid: Solid, displacement: FloatArray) -> float:
+    """Largest displacement magnitude ``|u|`` (m) over the displacement nodes (vertices and,
+    for P2, mid-edge nodes)."""
+    b = solid.basis_u
+    u = np.asarray(displacement)
+    mag = np.hypot(u[b.nodal_dofs[0]], u[b.nodal_dofs[1]])
+    if b.facet_dofs.size:
+        mag = np.concatenate([mag, np.hypot(u[b.facet_dofs[0]], u[b.facet_dofs[1]])])
+    return float(np.max(mag))
+
+
 def max_principal_strain(solid: Solid, displacement: FloatArray) -> float:
     """Largest absolute principal strain at the quadrature points (-)."""
     g = np.asarray(solid.basis_u.interpolate(displacement).grad)  # (2, 2, nel, nq)
@@ -55,11 +66,7 @@ def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_po
         ``max_displacement_m``, ``max_displacement_over_thickness``, ``thickness_there_m``,
         ``location_m``, ``max_principal_strain``, the thresholds, and ``warnings`` (messages).
     """
-    b = solid.basis_u
     u = np.asarray(displacement)
-    mag = np.hypot(u[b.nodal_dofs[0]], u[b.nodal_dofs[1]])
-    if b.facet_dofs.size:
-        mag = np.concatenate([mag, np.hypot(u[b.facet_dofs[0]], u[b.facet_dofs[1]])])
     pts_t = np.asarray(thickness_points_m)
     thick = np.asarray(thickness_m)
     ratio_best, where = 0.0, np.zeros(2)
@@ -85,7 +92,7 @@ def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_po
         warnings.append(f"small-deformation assumption: the largest principal strain is "
                         f"{strain:.3g}, above the threshold {max_strain:g} ({strain_setting})")
     return {
-        "max_displacement_m": float(np.max(mag)),
+        "max_displacement_m": max_displacement(solid, u),
         "max_displacement_over_thickness": ratio_best,
         "thickness_there_m": thickness_there,
         "location_m": [float(where[0]), float(where[1])],

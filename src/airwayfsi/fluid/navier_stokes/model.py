@@ -97,13 +97,15 @@ class NavierStokes:
         x, h = channel.x_m, channel.h_m
         drop = float(-res.pressure_Pa[-1])
         i_min = int(np.argmin(h))
+        tau = np.maximum(np.abs(res.tau_lower_Pa), np.abs(res.tau_upper_Pa))
+        k_max = int(np.argmax(tau))
         return FluidSolution(
             x_m=x, pressure_Pa=ps + drop + res.pressure_Pa, flow_rate_m3_s=res.flow_rate_m3_s,
             constriction_x_m=float(x[i_min]), constriction_height_m=float(h[i_min]),
             separation_x_m=res.separation_x_m, pressure_drop_Pa=drop, model=self.name,
             extras={"reynolds_number": res.reynolds_number,
-                    "wall_shear_max_Pa": float(np.max(np.abs(np.concatenate(
-                        [res.tau_lower_Pa, res.tau_upper_Pa])))),
+                    "wall_shear_max_Pa": float(tau[k_max]),
+                    "wall_shear_max_x_m": float(x[k_max]),
                     "solve_time_s": seconds},
             wall_shear_lower_Pa=np.asarray(res.tau_lower_Pa),
             wall_shear_upper_Pa=np.asarray(res.tau_upper_Pa),

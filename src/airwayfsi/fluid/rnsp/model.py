@@ -57,11 +57,14 @@ Outputs
 ``wall_shear_lower_Pa`` / ``wall_shear_upper_Pa`` the RNS/P wall shear inside the RNS/P domain
 (up to ``x_s`` in jet mode) and 0 elsewhere (inviscid inlet region, dead water); with the
 default uniform inlet profile the shear is singular at ``x_start`` (fresh boundary layers), so
-``extras["wall_shear_max_Pa"]`` is the peak over the constriction, where ``h ≤ 2·h_c``.
+``extras["wall_shear_max_Pa"]`` is the peak over the constriction, where ``h ≤ 2·h_c`` downstream
+of the midpoint between the domain start and the throat (the start's singular shear excluded),
+and ``extras["wall_shear_max_x_m"]`` where it is.
 ``separation_x_m`` is ``x_s``; ``reattachment_x_m`` is reported in recovery mode only.
 ``extras``: ``reynolds_number`` (``Q/(wν)``), ``rnsp_start_x_m``, ``rnsp_start_height_m``,
-``wall_shear_max_Pa``, ``separation_height_m`` (when it separates), ``march_stations`` (of the
-last march), ``root_evaluations``, ``marches`` and ``pressure_drop_error_Pa``.
+``wall_shear_max_Pa``, ``wall_shear_max_x_m``, ``separation_height_m`` (when it separates),
+``march_stations`` (of the last march), ``root_evaluations``, ``marches`` and
+``pressure_drop_error_Pa``.
 
 Round-off near separation
 -------------------------
@@ -335,7 +338,8 @@ class RNSP:
             constriction_x_m=float(channel.x_m[i]), constriction_height_m=float(channel.h_m[i]),
             separation_x_m=None, pressure_drop_Pa=0.0, model=self.name,
             extras={"reynolds_number": 0.0, "rnsp_start_x_m": grid.start_x_m,
-                    "rnsp_start_height_m": grid.start_height_m, "wall_shear_max_Pa": 0.0},
+                    "rnsp_start_height_m": grid.start_height_m, "wall_shear_max_Pa": 0.0,
+                    "wall_shear_max_x_m": float(channel.x_m[i])},
             wall_shear_lower_Pa=np.zeros(n), wall_shear_upper_Pa=np.zeros(n),
             reattachment_x_m=None, flare_active=np.zeros(n, dtype=bool))
 
@@ -360,18 +364,25 @@ class RNSP:
         if self.downstream == "jet":
             p[x > x_cut] = ps
             reattachment = None
-        # peak wall shear over the constriction (h <= 2 hc), from the marching stations
+        # peak wall shear over the constriction, from the marching stations: where h <= 2 hc,
+        # downstream of the midpoint between the domain start and the throat (the uniform
+        # start profile's shear is singular at the start, a fresh boundary layer)
         i_stop = int(np.searchsorted(march.x_m, x_cut, side="right"))
+        xm = march.x_m[:i_stop]
         gap = march.y_upper_m[:i_stop] - march.y_lower_m[:i_stop]
-        region = gap <= _PEAK_REGION_RATIO * float(h[grid.throat_index])
+        x_mid = 0.5 * (grid.start_x_m + float(x[grid.throat_index]))
+        region = (gap <= _PEAK_REGION_RATIO * float(h[grid.throat_index])) & (xm >= x_mid)
         tau_used = tau_march[:i_stop]
-        tau_max = float(np.max(tau_used[region])) if np.any(region) else float(np.max(tau_used))
+        k_max = (int(np.flatnonzero(region)[np.argmax(tau_used[region])]) if np.any(region)
+                 else int(np.argmax(tau_used)))
+        tau_max = float(tau_used[k_max])
         i = grid.throat_index
         extras: dict[str, float] = {
             "reynolds_number": march.reynolds_number,
             "rnsp_start_x_m": grid.start_x_m,
             "rnsp_start_height_m": grid.start_height_m,
             "wall_shear_max_Pa": tau_max,
+            "wall_shear_max_x_m": float(xm[k_max]),
             "march_stations": float(march.x_m.size),
             "root_evaluations": float(iterations),
             "marches": float(ev.marches),

@@ -39,7 +39,7 @@ run: install
 
 # Lint, type-check and the whole test suite (slow convergence studies included).
 test: install
-	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff check src tests benchmarks examples docs
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
 

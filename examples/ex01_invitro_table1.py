@@ -7,7 +7,7 @@ cylinder up while the upstream overpressure pushes it back and down. The coupled
 narrows the gap by about 0.19 % at E = 8e5 Pa, and the flow rate falls below the rigid-wall
 value: the first step of flow limitation.
 
-Run:  python examples/ex01_invitro_table1.py            (about 2 s after installation)
+Run:  python examples/ex01_invitro_table1.py            (1.7 s: median of 3, 2 cores, warm)
 
 Module-level results (used by tests/test_examples.py): ``solution``, ``narrowing``.
 """

@@ -5,7 +5,7 @@ number: the viscous models (RNS/P, marching the boundary-layer equations; the st
 Navier–Stokes equations) agree within a few percent on the pressure drop, while inviscid
 Bernoulli, which knows nothing of wall friction, underestimates it.
 
-Run:  python examples/ex03_bernoulli_vs_rnsp_channel.py   (about 10 s: the NS solve)
+Run:  python examples/ex03_bernoulli_vs_rnsp_channel.py   (4.7 s: median of 3, 2 cores)
 
 Module-level results: ``drops`` (Pa, by model).
 """

@@ -199,3 +199,20 @@ def test_sweep_with_continuation_writes_the_branch(tmp_path: Path) -> None:
         rows = list(csv.DictReader(fh))
     dp = [float(x["pressure_drop_Pa"]) for x in rows]
     assert dp[0] == pytest.approx(500.0) and dp[-1] > dp[0]
+
+
+def test_summary_keys_have_one_meaning_each(tmp_path: Path) -> None:
+    """max_displacement_m is the largest nodal |u| (the palate's small-deformation check finds
+    the same), max_gap_change_m the largest |d| on the fluid grid; in vitro |d| exceeds |u|
+    where the wall is steep (d = u_y − y′u_x)."""
+    cfg = write(tmp_path, "c.toml", COARSE_TOML)
+    r = runner.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "iv")])
+    assert r.exit_code == 0, r.output
+    s = json.loads((tmp_path / "iv" / "summary.json").read_text())
+    assert s["max_gap_change_m"] > s["max_displacement_m"] > 0
+    assert s["max_gap_reduction_m"] <= s["max_gap_change_m"]
+    pal = write(tmp_path, "p.toml", 'case = "palate"\n')
+    r = runner.invoke(app, ["run", str(pal), "--out", str(tmp_path / "pal")])
+    assert r.exit_code == 0, r.output
+    s = json.loads((tmp_path / "pal" / "summary.json").read_text())
+    assert s["max_displacement_m"] == s["small_deformation"]["max_displacement_m"]

@@ -30,7 +30,7 @@ splits a :class:`~airwayfsi.fluid.base.Channel` into three regions and imposes
      station and ``Δp = p0 − p(x_end)``: the pressure recovers behind the throat as RNS/P
      predicts. This needs the march to get through the separated region, which a single FLARE
      march cannot do in large bubbles with strong backflow (it fails in the in-vitro channel,
-     about 4 mm behind the throat); a failure raises
+     about 5 mm behind the throat); a failure raises
      :class:`~airwayfsi.fluid.rnsp.RNSPConvergenceError`.
 
 Grids

@@ -128,6 +128,11 @@ def reproduction(values: dict[str, str]) -> None:
     claims = {c.statement: c for c in numbers["claims"]}
     diff = next(c for s, c in claims.items() if "differ significantly" in s)
     values["reproduction_bernoulli_rnsp_holds"] = "holds" if diff.holds else "does not hold"
+    for key, label in (("invitro", "in-vitro, Bernoulli"), ("palate", "soft palate, Bernoulli")):
+        claim = next(c for s, c in claims.items()
+                     if s.startswith(label) and "flow limitation (hypopnea)" in s)
+        values[f"{key}_flow_limitation_verdict"] = claim.evidence.split(":")[0]
+        values[f"{key}_min_normalised_slope"] = claim.evidence.split("slope ")[1][:4]
 
 
 def palate(values: dict[str, str]) -> None:
@@ -180,6 +185,8 @@ def soft_tube(values: dict[str, str]) -> None:
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     values["ex02_peak_dp_Pa"] = f"{mod.limitation['pressure_drop_at_max_flow_Pa']:.0f}"
+    values["ex02_onset_Pa"] = f"{mod.limitation['onset_Pa']:.0f}"
+    values["ex02_plateau_Pa"] = f"{mod.limitation['plateau_Pa']:.0f}"
 
 
 STEPS: list[Callable[[dict[str, str]], None]] = [invitro, sweeps, reproduction, palate,

@@ -2,9 +2,13 @@
 
 The latex cylinder's effective stiffness is uncertain (published effective moduli of
 water-filled latex tubes are tens of kPa). With E = 5 kPa the narrowing grows to 32 % at
-600 Pa, and the deformable-wall flow rate stops growing: it peaks and then falls as Δp grows —
-flow limitation proper, the mechanical signature of hypopnea. A sweep with secant predictors
-traces the curve; the point of maximal flow is reported.
+600 Pa, and the deformable-wall flow rate stops growing: judged as physiologists do, by the
+slope of φ against Δp normalised by the rigid wall's, flow limitation sets in (slope < 0.5) at
+314 Pa, reaches its plateau (slope < 0.1) at 567 Pa, and φ peaks at 650 Pa and falls beyond.
+
+The model here is the paper's: linear elasticity and the first-order gap ``d = u_y − y′u_x``.
+At this softness the wall moves by a sizeable fraction of the gap, outside the range of both
+(docs/assumptions.md); take the curve as the linear model's answer, not the tube's.
 
 Run:  python examples/ex02_flow_limitation_soft_tube.py   (1.6 s: median of 3, 2 cores, warm)
 

@@ -79,8 +79,8 @@ def test_sweep_writes_curve_and_figures(tmp_path: Path) -> None:
         rows = list(csv.DictReader(fh))
     assert [float(r["pressure_drop_Pa"]) for r in rows] == [100, 300, 500, 700, 900]
     assert list(rows[0]) == ["pressure_drop_Pa", "flow_rate_rigid_m3_s", "flow_rate_m3_s",
-                             "constriction_height_m", "constriction_height_ratio", "iterations",
-                             "converged", "outcome"]
+                             "constriction_height_m", "constriction_height_ratio",
+                             "normalised_slope", "iterations", "converged", "outcome"]
     ratio = np.array([float(r["constriction_height_ratio"]) for r in rows])
     assert np.all(np.diff(ratio) < 0)  # narrows as Δp grows
     assert (out / "constriction_height.png").is_file() and (out / "flow_rate.png").is_file()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -68,28 +69,55 @@ class SweepResult:
 
     points: list[SweepPoint]
 
-    def flow_limitation(self) -> dict[str, float | None]:
-        """The largest deformable-wall flow rate and the Δp where it occurs.
+    def normalised_slope(self) -> FloatArray:
+        """``s = (dφ/dΔp) / (dφ_rigid/dΔp)`` at each point (-): 1 for a rigid wall, below 0.5
+        where flow limitation sets in, near 0 on a plateau, negative past a maximum.
 
-        ``interior`` is True when the maximum is inside the range (the flow rate falls again at
-        larger Δp: flow limitation proper); at the range's end the curve has only bent.
+        Central differences between the neighbouring converged points (one-sided at the ends),
+        of both curves on the same Δp; NaN where a point or both neighbours failed.
         """
+        dp = self.column("pressure_drop_Pa")
         q = self.column("flow_rate_m3_s")
-        if not np.any(np.isfinite(q)):
-            return {"max_flow_rate_m3_s": None, "pressure_drop_at_max_flow_Pa": None,
-                    "interior": None}
-        i = int(np.nanargmax(q))
-        last = int(np.nonzero(np.isfinite(q))[0][-1])
-        return {"max_flow_rate_m3_s": float(q[i]),
-                "pressure_drop_at_max_flow_Pa": self.points[i].pressure_drop_Pa,
-                "interior": bool(i < last)}
+        qr = self.column("flow_rate_rigid_m3_s")
+        out = np.full(dp.size, np.nan)
+        ok = np.flatnonzero(np.isfinite(q) & np.isfinite(qr))
+        for k, i in enumerate(ok):
+            lo = ok[k - 1] if k > 0 else i
+            hi = ok[k + 1] if k + 1 < ok.size else i
+            if hi == lo or qr[hi] == qr[lo]:
+                continue
+            out[i] = (q[hi] - q[lo]) / (qr[hi] - qr[lo])
+        return out
+
+    def flow_limitation(self) -> dict[str, Any]:
+        """Flow limitation judged as in the clinic, from the flow–pressure curve.
+
+        With the normalised slope ``s`` (:meth:`normalised_slope`, computed between consecutive
+        points and interpolated linearly in Δp):
+
+        * ``onset_Pa``: the first Δp where ``s`` falls below :data:`ONSET_SLOPE` (0.5): the
+          flow rate grows at half the rate of the rigid channel's;
+        * ``plateau_Pa``: the first Δp where ``s`` falls below :data:`PLATEAU_SLOPE` (0.1):
+          the flow rate no longer grows with the effort;
+        * ``max_flow_rate_m3_s`` and ``pressure_drop_at_max_flow_Pa``; ``interior`` is True when
+          the maximum lies inside the range (the flow rate falls again beyond it);
+        * ``verdict``: ``"flow-limited (hypopnea)"`` where the plateau or an interior maximum is
+          reached, ``"flow limitation begins"`` where only the onset is, and
+          ``"narrows, no flow limitation"`` otherwise; ``None`` onset/plateau when not reached.
+        """
+        return flow_limitation_of_curve(self.column("pressure_drop_Pa"),
+                                        self.column("flow_rate_m3_s"),
+                                        self.column("flow_rate_rigid_m3_s"))
 
     def column(self, name: str) -> FloatArray:
         """A curve column as an array (NaN where the point failed).
 
         Names: ``pressure_drop_Pa``, ``flow_rate_rigid_m3_s``, ``flow_rate_m3_s``,
-        ``constriction_height_m``, ``constriction_height_ratio``, ``iterations``.
+        ``constriction_height_m``, ``constriction_height_ratio``, ``iterations``,
+        ``normalised_slope``.
         """
+        if name == "normalised_slope":
+            return self.normalised_slope()
         out = []
         for pt in self.points:
             s = pt.solution
@@ -112,6 +140,59 @@ class SweepResult:
                 raise KeyError(name)
             out.append(value)
         return np.asarray(out, dtype=float)
+
+
+#: Normalised slope below which flow limitation sets in (-).
+ONSET_SLOPE = 0.5
+#: Normalised slope below which the flow rate has reached its plateau (-).
+PLATEAU_SLOPE = 0.1
+
+
+def _first_below(x: FloatArray, s: FloatArray, level: float) -> float | None:
+    """The first ``x`` where ``s`` falls below ``level`` (linear between samples), or None."""
+    below = np.flatnonzero(np.isfinite(s) & (s < level))
+    if below.size == 0:
+        return None
+    j = int(below[0])
+    if j == 0 or not np.isfinite(s[j - 1]):
+        return float(x[j])
+    t = (s[j - 1] - level) / (s[j - 1] - s[j])
+    return float(x[j - 1] + t * (x[j] - x[j - 1]))
+
+
+def flow_limitation_of_curve(dp: FloatArray, q: FloatArray, q_rigid: FloatArray,
+                             ) -> dict[str, Any]:
+    """:meth:`SweepResult.flow_limitation` of a flow–pressure curve: Δp (Pa), the deformable
+    and the rigid flow rates (m³/s), shape (n,) each, NaN where a point failed.
+
+    The normalised slope between consecutive valid points, ``Δφ/Δφ_rigid``, stands at the
+    midpoint of their Δp, where it is a second-order estimate of the derivative ratio; the
+    onset and plateau interpolate it linearly there.
+    """
+    none: dict[str, Any] = {"max_flow_rate_m3_s": None, "pressure_drop_at_max_flow_Pa": None,
+                            "interior": None, "onset_Pa": None, "plateau_Pa": None,
+                            "min_normalised_slope": None, "verdict": None}
+    if not np.any(np.isfinite(q)):
+        return none
+    i = int(np.nanargmax(q))
+    last = int(np.nonzero(np.isfinite(q))[0][-1])
+    interior = bool(i < last)
+    ok = np.flatnonzero(np.isfinite(q) & np.isfinite(q_rigid))
+    mid = 0.5 * (dp[ok[1:]] + dp[ok[:-1]])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.diff(q[ok]) / np.diff(q_rigid[ok])
+    onset = _first_below(mid, slope, ONSET_SLOPE)
+    plateau = _first_below(mid, slope, PLATEAU_SLOPE)
+    if plateau is not None or interior:
+        verdict = "flow-limited (hypopnea)"
+    elif onset is not None:
+        verdict = "flow limitation begins"
+    else:
+        verdict = "narrows, no flow limitation"
+    return {"max_flow_rate_m3_s": float(q[i]), "pressure_drop_at_max_flow_Pa": float(dp[i]),
+            "interior": interior, "onset_Pa": onset, "plateau_Pa": plateau,
+            "min_normalised_slope": float(np.nanmin(slope)) if slope.size else None,
+            "verdict": verdict}
 
 
 def pressure_range(minimum_Pa: float, maximum_Pa: float, points: int) -> FloatArray:

@@ -234,6 +234,7 @@ def curve_columns(result: SweepResult) -> dict[str, Any]:
         "flow_rate_m3_s": result.column("flow_rate_m3_s"),
         "constriction_height_m": result.column("constriction_height_m"),
         "constriction_height_ratio": result.column("constriction_height_ratio"),
+        "normalised_slope": result.column("normalised_slope"),
         "iterations": np.array([p.iterations for p in result.points], dtype=np.int64),
         "converged": np.array([p.converged for p in result.points], dtype=np.int64),
         "outcome": [p.outcome for p in result.points],

@@ -26,16 +26,26 @@ def constriction_figure(result: SweepResult) -> Figure:
 
 
 def flow_rate_figure(result: SweepResult, title: str = "Flow rate vs pressure drop") -> Figure:
-    """Flow rate vs Δp, rigid (dashed) and deformable (solid) walls (the paper's figure 9)."""
+    """Flow rate vs Δp, rigid (dashed) and deformable (solid) walls (the paper's figure 9), with
+    the flow-limitation onset, plateau and maximum marked when the range reaches them."""
     dp = result.column("pressure_drop_Pa")
+    q = result.column("flow_rate_m3_s")
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
     ax.plot(dp, result.column("flow_rate_rigid_m3_s") * 1e3, "k--", label="rigid")
-    ax.plot(dp, result.column("flow_rate_m3_s") * 1e3, "b-", label="deformable")
+    ax.plot(dp, q * 1e3, "b-", label="deformable")
+    lim = result.flow_limitation()
+    for key, style, name in (("onset_Pa", "C1:", "onset (slope < 0.5)"),
+                             ("plateau_Pa", "C3:", "plateau (slope < 0.1)")):
+        if lim[key] is not None:
+            ax.axvline(lim[key], color=style[:2], ls=style[2:], lw=1, label=name)
+    if lim["interior"]:
+        ax.plot(lim["pressure_drop_at_max_flow_Pa"], lim["max_flow_rate_m3_s"] * 1e3, "rv",
+                label="maximum flow")
     ax.set_xlabel("Δp (Pa)")
     ax.set_ylabel("φ (L/s)")
-    ax.set_title(title)
+    ax.set_title(f"{title}\n{lim['verdict']}" if lim["verdict"] else title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     return fig
 
 

@@ -33,14 +33,20 @@ def check_claims(runs: dict[str, CaseRun]) -> list[Claim]:
         qr = run.sweep.column("flow_rate_rigid_m3_s")
         dp = run.sweep.column("pressure_drop_Pa")
         below = bool(np.all(q[1:] < qr[1:]))
-        slope_ratio = np.diff(q) / np.diff(qr)
-        falling = bool(np.all(np.diff(slope_ratio) < 0))
         out.append(Claim(
-            f"{label}: flow limitation — the deformable flow rate falls below the rigid one, "
-            "with a slope that drops faster (paper §3, fig. 9)", below and falling,
-            f"φ/φ_rigid = {q[-1] / qr[-1]:.6f} at {dp[-1]:g} Pa; slope ratio "
-            f"dφ/dφ_rigid from {slope_ratio[0]:.6f} to {slope_ratio[-1]:.6f}"
-            f"{'' if falling else ' (not monotone)'}"))
+            f"{label}: the deformable flow rate falls below the rigid one (paper §3, fig. 9)",
+            below, f"φ/φ_rigid = {q[-1] / qr[-1]:.6f} at {dp[-1]:g} Pa"))
+        lim = run.sweep.flow_limitation()
+        limited = lim["verdict"] == "flow-limited (hypopnea)"
+        onset = "not reached" if lim["onset_Pa"] is None else f"{lim['onset_Pa']:.4g} Pa"
+        plateau = "not reached" if lim["plateau_Pa"] is None else f"{lim['plateau_Pa']:.4g} Pa"
+        out.append(Claim(
+            f"{label}: flow limitation (hypopnea) — the flow rate stops growing with Δp: the "
+            "normalised slope (dφ/dΔp)/(dφ_rigid/dΔp) falls below 0.1, or φ has a maximum "
+            "(paper §3, fig. 9)", limited,
+            f"{lim['verdict']}: smallest normalised slope {lim['min_normalised_slope']:.4f} up "
+            f"to {dp[-1]:g} Pa; onset (< 0.5) {onset}, plateau (< 0.1) {plateau}; largest φ "
+            f"{lim['max_flow_rate_m3_s']:.6g} m³/s at {lim['pressure_drop_at_max_flow_Pa']:g} Pa"))
     if "in-vitro, Bernoulli" in runs and "in-vitro, RNS/P" in runs:
         b, r = runs["in-vitro, Bernoulli"], runs["in-vitro, RNS/P"]
         nb = 1 - b.table1.constriction_height_m / b.table1.constriction_height_rest_m

@@ -87,3 +87,19 @@ def test_mesh_convergence_of_the_narrowing() -> None:
         out.append(sol.constriction_height_rest_m - sol.constriction_height_m)
     assert abs(out[2] - out[1]) / out[2] < 0.01
     assert abs(out[2] - out[1]) <= abs(out[1] - out[0]) + 1e-3 * out[2]
+
+
+def test_every_case_checks_small_deformations() -> None:
+    """In vitro too: at Table 1 the wall moves by 0.8 % of hc (no warning); at E = 5 kPa by more
+    than hc itself, with a warning that says which assumption fails."""
+    base = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}}
+    stiff = af.build_case(config_from_dict(base))
+    sol = stiff.solve()
+    rep = stiff.report(sol, stiff.solid_state(sol))
+    assert rep["warnings"] == []
+    assert rep["small_deformation"]["max_displacement_over_gap"] == pytest.approx(0.008, abs=0.002)
+    soft = af.build_case(config_from_dict({**base, "material": {"youngs_modulus_Pa": 5e3}}))
+    sol = soft.solve()
+    rep = soft.report(sol, soft.solid_state(sol))
+    assert rep["small_deformation"]["max_displacement_over_gap"] > 1.0
+    assert any("of the gap at rest" in w and "outside its range" in w for w in rep["warnings"])

@@ -234,13 +234,6 @@ class PalateConfig(_Section):
         "default 0 for polylines, one pixel for masks.")
     corner_angle_deg: float = Field(35.0, gt=0, lt=180.0, description="Polyline vertices turning "
                                     "by more than this are kept as corners (deg).")
-    max_displacement_ratio: float = Field(
-        0.3, gt=0, le=10.0, description="Small-deformation warning above this max |u| / local "
-        "thickness (-).")
-    max_strain: float = Field(0.05, gt=0, le=10.0,
-                              description="Small-deformation warning above this max principal "
-                              "strain (-).")
-
     @model_validator(mode="after")
     def _inputs(self) -> PalateConfig:
         if self.source != "default" and not self.velum_file:
@@ -257,6 +250,19 @@ class PalateConfig(_Section):
             if v is not None and (len(v) != 2 or any(len(pt) != 2 for pt in v)):
                 raise ValueError(f"{name} must be two points [[x, y], [x, y]] (mm)")
         return self
+
+
+class ValidityConfig(_Section):
+    """Checks of the small-deformation (linear) model on every solution, with warnings."""
+
+    max_displacement_over_thickness: float = Field(
+        0.3, gt=0, le=10.0, description="Warn above this largest |u| / local thickness of the "
+        "body (-).")
+    max_displacement_over_gap: float = Field(
+        0.2, gt=0, le=10.0, description="Warn above this largest |u| / gap at rest hc (-): "
+        "the first-order gap d = u_y − y′u_x assumes |u| ≪ hc.")
+    max_strain: float = Field(0.05, gt=0, le=10.0,
+                              description="Warn above this largest principal strain (-).")
 
 
 #: Defaults of the soft-palate case (Table 1 and model-defaults §2) where they differ from the
@@ -280,6 +286,7 @@ class Config(_Section):
     mesh: MeshConfig = MeshConfig()
     coupling: CouplingConfig = CouplingConfig()
     study: StudyConfig = StudyConfig()
+    validity: ValidityConfig = ValidityConfig()
 
     @model_validator(mode="before")
     @classmethod

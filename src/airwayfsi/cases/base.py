@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import skfem
 
+from .._types import FloatArray
 from ..cache import OperatorCache, default_cache_dir
 from ..config import Config, CouplingConfig, FluidConfig, MeshConfig
 from ..coupling import (
@@ -42,7 +43,7 @@ from ..coupling import (
 from ..errors import ConfigError
 from ..fluid import RNSP, Bernoulli, FluidModel
 from ..io.results import ExtraFiles
-from ..solid import LinearElasticSolid, SolidState
+from ..solid import LinearElasticSolid, SolidState, small_deformation_check
 
 
 def make_fluid(f: FluidConfig) -> FluidModel:
@@ -251,14 +252,40 @@ class Case:
 
     # ------------------------------------------------------------------ case hooks
 
+    def thickness(self) -> tuple[FloatArray, FloatArray]:
+        """Points (2, k) of the body's contour (m) and its local thickness there (m), for the
+        small-deformation check; every case provides them."""
+        raise NotImplementedError(f"{type(self).__name__} does not give its thickness")
+
+    def deformation_check(self, state: SolidState) -> dict[str, Any]:
+        """:func:`~airwayfsi.solid.small_deformation_check` with the ``[validity]`` thresholds:
+        |u| against the local thickness and the gap at rest, and the largest strain."""
+        v = self.config.validity
+        points, thickness = self.thickness()
+        return small_deformation_check(
+            self.solid, state.displacement, points, thickness,
+            float(np.min(self.wall.h_rest_m)), v.max_displacement_over_thickness,
+            v.max_displacement_over_gap, v.max_strain,
+            "the linear, small-deformation model is outside its range here")
+
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
-        """Case-specific ``summary.json`` entries of a run (``"warnings"``: messages for the
-        user); none by default."""
-        return {}
+        """Case-specific ``summary.json`` entries of a run: the small-deformation check
+        (``small_deformation``) and its ``warnings``; cases add their own."""
+        check = self.deformation_check(state)
+        return {"small_deformation": {k: v for k, v in check.items() if k != "warnings"},
+                "warnings": check["warnings"]}
 
     def sweep_report(self, result: SweepResult) -> dict[str, Any]:
-        """Case-specific ``summary.json`` entries of a sweep; none by default."""
-        return {}
+        """Case-specific ``summary.json`` entries of a sweep: the small-deformation check at the
+        largest converged Δp."""
+        last = next((p for p in reversed(result.points) if p.solution is not None), None)
+        if last is None or last.solution is None:
+            return {}
+        check = self.deformation_check(self.solid_state(last.solution))
+        return {"small_deformation": {"pressure_drop_Pa": last.pressure_drop_Pa,
+                                      **{k: v for k, v in check.items() if k != "warnings"}},
+                "warnings": [f"at Δp = {last.pressure_drop_Pa:g} Pa: {m}"
+                             for m in check["warnings"]]}
 
     def files(self, solution: CoupledSolution, state: SolidState) -> ExtraFiles | None:
         """Case-specific files of a run (tables and figures); none by default."""

@@ -15,6 +15,7 @@ from typing import Literal
 
 import numpy as np
 
+from .._types import FloatArray
 from ..config import Config
 from ..coupling import FEWall
 from ..geometry import InVitroGeometry, mesh_invitro
@@ -28,6 +29,13 @@ class InVitroCase(Case):
     """The in-vitro case; ``geometry`` is an :class:`~airwayfsi.geometry.InVitroGeometry`."""
 
     geometry: InVitroGeometry
+
+    def thickness(self) -> tuple[FloatArray, FloatArray]:
+        """The cylinder's outline and its local thickness, the diameter 2R (m)."""
+        r = self.geometry.radius_m
+        th = np.linspace(0.0, 2.0 * np.pi, 181)[:-1]
+        outline = np.vstack([r * np.cos(th), r * (1.0 + np.sin(th))])
+        return outline, np.full(th.size, 2.0 * r)
 
 
 def build_invitro(config: Config) -> InVitroCase:

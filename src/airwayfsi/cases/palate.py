@@ -16,11 +16,9 @@ Pipeline (section ``[palate]``):
 5. :class:`~airwayfsi.coupling.CurvedWall` defines ``s``, ``h(s)`` and the load; the ``other``
    faces carry ``p_ref`` (``palate.reference_pressure_Pa``, default ps).
 
-After a solve, :meth:`PalateCase.report` checks the small-deformation assumption
-(:func:`~airwayfsi.solid.small_deformation_check`): the largest displacement relative to the
-local thickness (:func:`~airwayfsi.geometry.polygon.local_thickness`) and the largest principal
-strain; above ``palate.max_displacement_ratio`` or ``palate.max_strain`` the summary carries a
-warning (printed by the command line).
+After a solve the case checks the small-deformation assumption as every case does
+(:meth:`Case.deformation_check`), with the local thickness of the velum's contour
+(:func:`~airwayfsi.geometry.polygon.local_thickness`).
 """
 
 from __future__ import annotations
@@ -50,7 +48,6 @@ from ..solid import (
     LinearElasticSolid,
     SolidState,
     boundary_loop,
-    small_deformation_check,
 )
 from .base import Case, check_mesh_budget, make_cache, make_fluid
 
@@ -115,20 +112,15 @@ class PalateCase(Case):
     geometry: PalateGeometry
     wall: CurvedWall
 
-    def deformation_check(self, state: SolidState) -> dict[str, Any]:
-        """:func:`~airwayfsi.solid.small_deformation_check` with the configured thresholds."""
-        pc = self.config.palate
+    def thickness(self) -> tuple[FloatArray, FloatArray]:
+        """The velum's contour vertices and its local thickness there (m)."""
         contour = self.geometry.contour.points_m
-        return small_deformation_check(self.solid, state.displacement, contour,
-                                       local_thickness(contour), pc.max_displacement_ratio,
-                                       pc.max_strain, "palate.max_displacement_ratio",
-                                       "palate.max_strain")
+        return contour, local_thickness(contour)
 
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
         """Summary entries: the geometry, the small-deformation check and its warnings."""
         g = self.geometry
         w = self.wall
-        check = self.deformation_check(state)
         i = int(np.argmin(w.h_rest_m))
         return {
             "palate": {
@@ -143,20 +135,8 @@ class PalateCase(Case):
                 "contour_vertices": g.contour.n,
                 "notes": g.notes,
             },
-            "small_deformation": {k: v for k, v in check.items() if k != "warnings"},
-            "warnings": check["warnings"],
+            **super().report(solution, state),
         }
-
-    def sweep_report(self, result: SweepResult) -> dict[str, Any]:
-        """The small-deformation check at the largest converged Δp of a sweep."""
-        last = next((p for p in reversed(result.points) if p.solution is not None), None)
-        if last is None or last.solution is None:
-            return {}
-        check = self.deformation_check(self.solid_state(last.solution))
-        return {"small_deformation": {"pressure_drop_Pa": last.pressure_drop_Pa,
-                                      **{k: v for k, v in check.items() if k != "warnings"}},
-                "warnings": [f"at Δp = {last.pressure_drop_Pa:g} Pa: {m}"
-                             for m in check["warnings"]]}
 
     def files(self, solution: CoupledSolution, state: SolidState) -> ExtraFiles:
         """``contour.csv`` (rest and deformed boundary), ``channel.csv`` and ``velum.png``."""

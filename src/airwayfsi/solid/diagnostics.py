@@ -38,10 +38,10 @@ def max_principal_strain(solid: Solid, displacement: FloatArray) -> float:
 
 
 def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_points_m: FloatArray,
-                            thickness_m: FloatArray, max_ratio: float, max_strain: float,
-                            ratio_setting: str = "max_displacement_ratio",
-                            strain_setting: str = "max_strain") -> dict[str, Any]:
-    """Displacement relative to the local thickness and the largest strain, with warnings.
+                            thickness_m: FloatArray, gap_m: float, max_ratio: float,
+                            max_gap_ratio: float, max_strain: float,
+                            advice: str = "") -> dict[str, Any]:
+    """How far a solution is from small deformations, with a warning per threshold exceeded.
 
     Parameters
     ----------
@@ -55,16 +55,21 @@ def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_po
         The local thickness there (m), e.g.
         :func:`airwayfsi.geometry.polygon.local_thickness`; each boundary node takes that of the
         nearest point.
-    max_ratio, max_strain : float
-        Thresholds of ``|u| / thickness`` and of the largest principal strain (-).
-    ratio_setting, strain_setting : str
-        The configuration keys of the thresholds, named in the warnings.
+    gap_m : float
+        The gap at rest hc (m): ``|u| / hc`` measures how far the first-order gap is from the
+        deformed wall's.
+    max_ratio, max_gap_ratio, max_strain : float
+        Thresholds of ``|u| / thickness``, ``|u| / hc`` and of the largest principal strain
+        (-): ``validity.max_displacement_over_thickness``, ``..._over_gap``, ``max_strain``.
+    advice : str
+        Appended to each warning (what to use instead).
 
     Returns
     -------
     dict
         ``max_displacement_m``, ``max_displacement_over_thickness``, ``thickness_there_m``,
-        ``location_m``, ``max_principal_strain``, the thresholds, and ``warnings`` (messages).
+        ``location_m``, ``max_displacement_over_gap``, ``max_principal_strain``, the
+        thresholds, and ``warnings`` (messages).
     """
     u = np.asarray(displacement)
     pts_t = np.asarray(thickness_points_m)
@@ -81,23 +86,35 @@ def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_po
         if ratio[i] > ratio_best:
             ratio_best, where, thickness_there = float(ratio[i]), pts[:, i], float(thick[k[i]])
     strain = max_principal_strain(solid, u)
+    umax = max_displacement(solid, u)
+    gap_ratio = umax / gap_m
+    tail = f"; {advice}" if advice else ""
     warnings = []
     if ratio_best > max_ratio:
         warnings.append(
             f"small-deformation assumption: the wall moves by {ratio_best:.3g} of its local "
             f"thickness ({thickness_there * 1e3:.3g} mm) at ({where[0] * 1e3:.4g}, "
             f"{where[1] * 1e3:.4g}) mm, above the threshold {max_ratio:g} "
-            f"({ratio_setting}); linear kinematics may be inaccurate")
+            f"(validity.max_displacement_over_thickness){tail}")
+    if gap_ratio > max_gap_ratio:
+        warnings.append(
+            f"small-deformation assumption: the wall moves by {umax * 1e3:.3g} mm, "
+            f"{gap_ratio:.3g} of the gap at rest ({gap_m * 1e3:.3g} mm), above the threshold "
+            f"{max_gap_ratio:g} (validity.max_displacement_over_gap): the first-order gap "
+            f"d = u_y − y'u_x no longer describes the deformed wall{tail}")
     if strain > max_strain:
         warnings.append(f"small-deformation assumption: the largest principal strain is "
-                        f"{strain:.3g}, above the threshold {max_strain:g} ({strain_setting})")
+                        f"{strain:.3g}, above the threshold {max_strain:g} "
+                        f"(validity.max_strain){tail}")
     return {
-        "max_displacement_m": max_displacement(solid, u),
+        "max_displacement_m": umax,
         "max_displacement_over_thickness": ratio_best,
         "thickness_there_m": thickness_there,
         "location_m": [float(where[0]), float(where[1])],
+        "max_displacement_over_gap": gap_ratio,
         "max_principal_strain": strain,
         "threshold_displacement_over_thickness": max_ratio,
+        "threshold_displacement_over_gap": max_gap_ratio,
         "threshold_strain": max_strain,
         "warnings": warnings,
     }

@@ -19,7 +19,7 @@ from scipy.optimize import minimize_scalar
 
 import airwayfsi as af
 from airwayfsi.config import config_from_dict
-from airwayfsi.coupling.continuation import LinearWallProblem, SofteningWinklerProblem, trace_branch
+from airwayfsi.coupling.continuation import SofteningWinklerProblem, WallProblem, trace_branch
 from airwayfsi.fluid import Bernoulli
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -77,7 +77,7 @@ def test_continuation_of_the_invitro_branch_matches_coupled_solves() -> None:
                                          "tolerance_displacement": 1e-12}})
     case = af.build_case(cfg)
     start = case.solve(600.0)
-    prob = LinearWallProblem(case.wall, case.fluid)
+    prob = WallProblem(case.wall, case.fluid)
     br = trace_branch(prob, start.displacement_m, 600.0, step=0.2, steps=4)
     assert br.folds == []  # no fold at E = 8e5 Pa in this range
     for p in br.points[1:]:

@@ -77,7 +77,7 @@ def test_curved_wall_reproduces_fewall_on_the_invitro_case(coarse_case: af.Case)
     i_fe, i_cw = int(np.argmin(fe.h_rest_m)), int(np.argmin(cw.h_rest_m))
     assert cw.h_rest_m[i_cw] == pytest.approx(fe.h_rest_m[i_fe], rel=1e-12)
     p_fe = -np.exp(-(fe.x_m / 3e-3) ** 2) * 50
-    p_cw = -np.exp(-(cw.channel.wall_points_m[0] / 3e-3) ** 2) * 50
+    p_cw = -np.exp(-(cw.curved.wall_points_m[0] / 3e-3) ** 2) * 50
     d_fe = fe.displacement(p_fe)[i_fe]
     d_cw = cw.displacement(p_cw)[i_cw]
     assert d_cw == pytest.approx(d_fe, rel=2e-3)
@@ -89,7 +89,7 @@ def test_expiration_reverses_the_channel() -> None:
     case = af.build_case(cfg)
     assert isinstance(case.wall, CurvedWall)
     root = case.geometry.contour.run_points("attached").mean(axis=1)
-    pts = case.wall.channel.wall_points_m
+    pts = case.wall.curved.wall_points_m
     assert np.hypot(*(pts[:, 0] - root)) > np.hypot(*(pts[:, -1] - root))
 
 

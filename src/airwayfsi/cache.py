@@ -49,8 +49,8 @@ class OperatorCache:
         """File holding the operator for ``key``."""
         return self.directory / f"compliance-{key[:32]}.npz"
 
-    def load(self, key: str, n: int) -> FloatArray | None:
-        """The stored (n, n) matrix for ``key``, or None (missing or corrupted)."""
+    def load(self, key: str, shape: tuple[int, int]) -> FloatArray | None:
+        """The stored matrix of ``shape`` for ``key``, or None (missing or corrupted)."""
         p = self.path(key)
         if not p.exists():
             self.misses += 1
@@ -65,8 +65,8 @@ class OperatorCache:
             return self._corrupt(p, f"unreadable ({type(err).__name__})")
         if stored_key != key:
             return self._corrupt(p, "key mismatch")
-        if matrix.shape != (n, n):
-            return self._corrupt(p, f"shape {matrix.shape} != {(n, n)}")
+        if matrix.shape != tuple(shape):
+            return self._corrupt(p, f"shape {matrix.shape} != {tuple(shape)}")
         if _checksum(matrix) != stored_sum:
             return self._corrupt(p, "checksum mismatch")
         self.hits += 1

@@ -30,11 +30,11 @@ from ..coupling import (
     Branch,
     CoupledSolution,
     CouplingSettings,
-    LinearFEWall,
-    LinearWallProblem,
     Relaxation,
+    SolidWall,
     SweepPoint,
     SweepResult,
+    WallProblem,
     make_relaxation,
     solve_coupled,
     sweep,
@@ -102,8 +102,8 @@ class Case:
         Curved quadratic mesh with named boundaries.
     solid : LinearElasticSolid
         Factorised solid.
-    wall : LinearFEWall
-        The wall on the fluid grid.
+    wall : SolidWall
+        The wall: a finite-element solid on the fluid grid.
     fluid : FluidModel
         The fluid model.
     setup_seconds : dict
@@ -116,7 +116,7 @@ class Case:
     geometry: Any
     mesh: skfem.Mesh
     solid: LinearElasticSolid
-    wall: LinearFEWall
+    wall: SolidWall
     fluid: FluidModel
     setup_seconds: dict[str, float] = field(default_factory=dict)
     cache: OperatorCache | None = None
@@ -163,7 +163,7 @@ class Case:
         if self.cache is not None:
             key = self.wall.operator_key()
             before = len(self.cache.events)
-            matrix = self.cache.load(key, self.wall.x_m.size)
+            matrix = self.cache.load(key, self.wall.compliance_shape)
             event = self.cache.events[before] if len(self.cache.events) > before else "miss"
             reason = "cache miss" if event.startswith("miss") else event
         if matrix is None:
@@ -213,7 +213,7 @@ class Case:
         """Build (or load) the compliance matrix when a sweep of ``points`` Δp values will need
         more sparse solves (≈ 8 per point) than building it costs (one per grid node), or when
         the strategy is Newton."""
-        if 8 * points > self.wall.x_m.size or self.config.coupling.strategy == "newton":
+        if 8 * points > self.wall.compliance_shape[1] or self.config.coupling.strategy == "newton":
             self.ensure_compliance()
 
     def trace(self, start: CoupledSolution, steps: int = 40, step: float = 0.1,
@@ -224,18 +224,17 @@ class Case:
         Scales: the start's largest gap reduction (at least 1 % of the rest gap) and its Δp.
         """
         self.ensure_compliance()
-        problem = LinearWallProblem(self.wall, self.fluid, self.config.fluid.outlet_pressure_Pa)
-        d_scale = max(float(np.max(np.abs(start.displacement_m))),
-                      0.01 * float(np.min(self.wall.h_rest_m)))
-        return trace_branch(problem, start.displacement_m, start.pressure_drop_Pa, step, steps,
+        problem = WallProblem(self.wall, self.fluid, self.config.fluid.outlet_pressure_Pa)
+        d_scale = max(float(np.max(np.abs(start.state_m))),
+                      0.01 * start.constriction_height_rest_m)
+        return trace_branch(problem, start.state_m, start.pressure_drop_Pa, step, steps,
                             displacement_scale_m=d_scale,
                             pressure_scale_Pa=max(start.pressure_drop_Pa, 1.0),
                             stop_below_Pa=stop_below_Pa)
 
     def solid_state(self, solution: CoupledSolution) -> SolidState:
         """Full displacement and solid-pressure fields of a converged solution."""
-        shear = solution.fluid.wall_shear_lower_Pa if self.wall.applies_shear else None
-        return self.wall.state(solution.fluid.pressure_Pa, shear)
+        return self.wall.solid_state(solution.fluid, solution.state_m)
 
     def run_summary(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
         """Every ``summary.json`` entry the case adds to a run: the set-up
@@ -264,7 +263,8 @@ class Case:
         points, thickness = self.thickness()
         return small_deformation_check(
             self.solid, state.displacement, points, thickness,
-            float(np.min(self.wall.h_rest_m)), v.max_displacement_over_thickness,
+            self.wall.constriction(np.zeros(self.wall.state_size))[1],
+            v.max_displacement_over_thickness,
             v.max_displacement_over_gap, v.max_strain,
             "the linear, small-deformation model is outside its range here")
 

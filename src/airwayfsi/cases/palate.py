@@ -126,7 +126,7 @@ class PalateCase(Case):
             "palate": {
                 "source": g.source,
                 "gap_rest_m": float(np.min(w.h_rest_m)),
-                "constriction_wall_point_m": [float(v) for v in w.channel.wall_points_m[:, i]],
+                "constriction_wall_point_m": [float(v) for v in w.curved.wall_points_m[:, i]],
                 "channel_length_m": float(w.x_m[-1]),
                 "inlet_height_m": w.inlet_height_m,
                 "width_m": w.width_m,
@@ -143,7 +143,7 @@ class PalateCase(Case):
         pts, dx, dy, labels = boundary_loop(self.solid)
         u = state.displacement
         w = self.wall
-        ch = w.channel
+        ch = w.curved
         return ExtraFiles(
             tables={
                 "contour.csv": {

@@ -13,12 +13,12 @@ fixed-point loop, Δp sweeps and pseudo-arclength continuation.
 """
 
 from ..errors import ClosureError, ConvergenceError, CouplingError, FluidModelError
-from .continuation import Branch, LinearWallProblem, SofteningWinklerProblem, trace_branch
+from .continuation import Branch, SofteningWinklerProblem, WallProblem, trace_branch
 from .curved_wall import CurvedWall
 from .iteration import CoupledSolution, CouplingSettings, solve_coupled
 from .relaxation import AitkenRelaxation, ConstantRelaxation, Relaxation, make_relaxation
 from .sweep import SweepPoint, SweepResult, pressure_range, sweep
-from .walls import FEWall, LinearFEWall, Wall, WinklerWall
+from .walls import FEWall, GapWall, LinearFEWall, SolidWall, Wall, WinklerWall
 
 __all__ = [
     "AitkenRelaxation",
@@ -32,9 +32,11 @@ __all__ = [
     "CurvedWall",
     "FEWall",
     "FluidModelError",
+    "GapWall",
     "LinearFEWall",
-    "LinearWallProblem",
+    "WallProblem",
     "Relaxation",
+    "SolidWall",
     "SofteningWinklerProblem",
     "SweepPoint",
     "SweepResult",

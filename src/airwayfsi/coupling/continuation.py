@@ -13,8 +13,9 @@ where ``W = diag(1/d_s², 1/λ_s²)`` scales the two kinds of unknown. The tange
 whose tangents have ``λ`` components of opposite sign; it is located by a secant on that
 component and reported with the state there.
 
-A :class:`SteadyProblem` supplies ``R`` and its Jacobians. :class:`LinearWallProblem` wraps any
-wall with a compliance matrix ``C`` and a fluid model (``R = d − C p``);
+A :class:`SteadyProblem` supplies ``R`` and its Jacobians. :class:`WallProblem` wraps any
+wall and a fluid model (``R = z − z̃``: for a first-order wall with compliance ``C``,
+``R = d − C p``);
 :class:`SofteningWinklerProblem` is a manufactured wall whose springs soften,
 ``k d (1 − d/(2 d*)) = p_ref − p``, so the constriction's branch has a fold at a value that is
 known independently.
@@ -35,21 +36,22 @@ from .walls import Wall
 
 
 class SteadyProblem(Protocol):
-    """``R(d, λ)`` with its Jacobians; ``d`` (n,) in m, ``λ = Δp`` in Pa."""
-
-    x_m: FloatArray
-    h_rest_m: FloatArray
+    """``R(z, λ)`` with its Jacobians; ``z`` (n,) the wall's state (m), ``λ = Δp`` in Pa."""
 
     def residual(self, d: FloatArray, dp: float) -> FloatArray:
-        """``R(d, λ)``, shape (n,)."""
+        """``R(z, λ)``, shape (n,)."""
         ...
 
     def jacobians(self, d: FloatArray, dp: float) -> tuple[FloatArray, FloatArray]:
-        """``(∂R/∂d (n, n), ∂R/∂λ (n,))``."""
+        """``(∂R/∂z (n, n), ∂R/∂λ (n,))``."""
         ...
 
     def flow_rate(self, d: FloatArray, dp: float) -> float:
         """Volume flow rate (m³/s) of the state."""
+        ...
+
+    def constriction_height(self, d: FloatArray) -> float:
+        """The narrowest gap (m) of the state."""
         ...
 
 
@@ -68,37 +70,46 @@ def _pressure_jacobians(fluid: FluidModel, channel: Channel, dp: float, ps: floa
 
 
 @dataclass
-class LinearWallProblem:
-    """``R = d − C p(h_rest − d; Δp)`` for a wall with a compliance matrix ``C`` (m/Pa)."""
+class WallProblem:
+    """``R = z − z̃(z; Δp)`` for any wall (:class:`~airwayfsi.coupling.walls.Wall`): for a
+    first-order wall with compliance ``C``, ``R = d − C p(h_rest − d; Δp)``.
+
+    ``∂R/∂z = I − ∂z̃/∂z`` from the wall's exact Jacobian; ``∂R/∂λ = −∂z̃/∂λ`` by central
+    differences in Δp.
+    """
 
     wall: Wall
     fluid: FluidModel
     outlet_pressure_Pa: float = 0.0
+    rel_step: float = 1e-6
 
-    def __post_init__(self) -> None:
-        if self.wall.compliance is None:
-            raise ValueError("continuation needs the wall's compliance matrix")
-        self.x_m = self.wall.x_m
-        self.h_rest_m = self.wall.h_rest_m
-
-    def _channel(self, d: FloatArray) -> Channel:
-        return Channel(self.wall.x_m, self.wall.h_rest_m - d, self.wall.width_m,
-                       self.wall.inlet_height_m)
+    def _response(self, z: FloatArray, dp: float) -> FloatArray:
+        sol = self.fluid.solve(self.wall.channel(z), dp, self.outlet_pressure_Pa)
+        return np.asarray(self.wall.response(sol, z))
 
     def residual(self, d: FloatArray, dp: float) -> FloatArray:
-        """``d − W(p)``."""
-        p = self.fluid.solve(self._channel(d), dp, self.outlet_pressure_Pa).pressure_Pa
-        return d - self.wall.displacement(p)
+        """``z − z̃``."""
+        return np.asarray(d - self._response(d, dp))
 
     def jacobians(self, d: FloatArray, dp: float) -> tuple[FloatArray, FloatArray]:
-        """``(I + C ∂p/∂h, −C ∂p/∂λ)``."""
-        c = np.asarray(self.wall.compliance)
-        p_h, p_l = _pressure_jacobians(self.fluid, self._channel(d), dp, self.outlet_pressure_Pa)
-        return np.eye(d.size) + c @ p_h, -c @ p_l
+        """``(I − ∂z̃/∂z, −∂z̃/∂λ)``."""
+        jac = self.wall.response_jacobian(self.fluid, d, dp, self.outlet_pressure_Pa, exact=True)
+        if jac is None:
+            raise ValueError("continuation needs the wall's Jacobian (a first-order wall: its "
+                             "compliance matrix)")
+        step = self.rel_step * max(abs(dp), 1.0)
+        lo = max(dp - step, 0.0)
+        z_l = (self._response(d, dp + step) - self._response(d, lo)) / (dp + step - lo)
+        return np.eye(d.size) - np.asarray(jac), -z_l
 
     def flow_rate(self, d: FloatArray, dp: float) -> float:
         """Flow rate (m³/s)."""
-        return self.fluid.solve(self._channel(d), dp, self.outlet_pressure_Pa).flow_rate_m3_s
+        return self.fluid.solve(self.wall.channel(d), dp,
+                                self.outlet_pressure_Pa).flow_rate_m3_s
+
+    def constriction_height(self, d: FloatArray) -> float:
+        """The wall's narrowest gap (m)."""
+        return self.wall.constriction(d)[1]
 
 
 @dataclass
@@ -140,6 +151,10 @@ class SofteningWinklerProblem:
     def flow_rate(self, d: FloatArray, dp: float) -> float:
         """Flow rate (m³/s)."""
         return self.fluid.solve(self._channel(d), dp, self.outlet_pressure_Pa).flow_rate_m3_s
+
+    def constriction_height(self, d: FloatArray) -> float:
+        """The narrowest gap (m)."""
+        return float(np.min(self.h_rest_m - d))
 
 
 @dataclass(frozen=True)
@@ -253,7 +268,7 @@ def _point(problem: SteadyProblem, y: FloatArray, t: FloatArray, its: int) -> Br
     n = y.size - 1
     d = y[:n].copy()
     return BranchPoint(float(y[n]), d, t.copy(), problem.flow_rate(d, float(y[n])),
-                       float(np.min(problem.h_rest_m - d)), its)
+                       problem.constriction_height(d), its)
 
 
 def _locate_fold(problem: SteadyProblem, a: BranchPoint, b: BranchPoint, scale: FloatArray,

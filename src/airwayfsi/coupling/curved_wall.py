@@ -34,10 +34,11 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._types import FloatArray
+from ..fluid.base import FluidSolution
 from ..geometry.channel import CurvedChannel, curved_channel
 from ..solid import BoundaryChain, LinearSolid, SolidState
 from ..solid.linear import hat_weights
-from .walls import LinearFEWall
+from .walls import GapWall, LinearFEWall
 
 
 def chain_pressure_operator(solid: LinearSolid, chain: BoundaryChain) -> sp.csr_matrix:
@@ -75,7 +76,7 @@ def chain_pressure_operator(solid: LinearSolid, chain: BoundaryChain) -> sp.csr_
     return sp.csr_matrix(L @ H)
 
 
-class CurvedWall(LinearFEWall):
+class CurvedWall(LinearFEWall, GapWall):
     """A linear elastic solid whose wetted boundary faces a rigid curved wall.
 
     Parameters
@@ -124,15 +125,15 @@ class CurvedWall(LinearFEWall):
         self.boundary = boundary
         self.chain = BoundaryChain(solid, boundary, upstream_point_m)
         self.opposite_wall_m = np.asarray(opposite_wall_m, dtype=float)
-        self.channel: CurvedChannel = curved_channel(self.chain.points_m, self.opposite_wall_m,
+        self.curved: CurvedChannel = curved_channel(self.chain.points_m, self.opposite_wall_m,
                                                      polygon_m, source="channel")
-        self.x_m: FloatArray = self.channel.s_m
-        self.h_rest_m: FloatArray = self.channel.gap_m
+        self.x_m: FloatArray = self.curved.s_m
+        self.h_rest_m: FloatArray = self.curved.gap_m
         self.width_m = width_m
         self.inlet_height_m = float(self.h_rest_m[0] if inlet_height_m is None
                                     else inlet_height_m)
         n = self.x_m.size
-        e = self.channel.direction
+        e = self.curved.direction
         rows = np.concatenate([np.arange(n), np.arange(n)])
         cols = np.concatenate([self.chain.dofs_x, self.chain.dofs_y])
         self.sampling = sp.csr_matrix((np.concatenate([e[0], e[1]]), (rows, cols)),
@@ -174,6 +175,10 @@ class CurvedWall(LinearFEWall):
         """The full solid state for a wall pressure on the grid (and ``p_ref`` elsewhere)."""
         self.solves += 1
         return self.solid.solve(self.load_operator @ pressure_Pa + self._ref())
+
+    def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:
+        """The solid state under the fluid's pressure (and ``p_ref`` elsewhere)."""
+        return self.state(fluid.pressure_Pa)
 
     def gap_change(self, displacement: FloatArray) -> FloatArray:
         """``d = S u`` (m) for a displacement-dof vector."""

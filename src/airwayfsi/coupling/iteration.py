@@ -1,16 +1,18 @@
-"""The quasi-static coupling loop: fluid → wall pressure → structure → new gap → …
+"""The quasi-static coupling loop: fluid → wall pressure → structure → new state → …
 
-Each iteration::
+The wall has a state ``z`` (:class:`~airwayfsi.coupling.walls.Wall`: the gap reduction ``d`` of
+a first-order wall, the wetted nodes' displacement of an exact-geometry wall). Each
+iteration::
 
-    h = h_rest − d_k                      # gap seen by the fluid
-    p, φ = fluid(h, Δp)                   # wall pressure and flow rate
-    d̃ = wall(p)                           # gap reduction under that pressure
-    r_k = d̃ − d_k                         # fixed-point residual
-    d_{k+1} = relaxation(d_k, r_k)        # Aitken or constant under-relaxation
+    channel = wall.channel(z_k)           # the gap the fluid sees
+    p, φ = fluid(channel, Δp)             # wall pressure and flow rate
+    z̃ = wall.response(p, z_k)             # the wall's state under that load
+    r_k = z̃ − z_k                         # fixed-point residual
+    z_{k+1} = relaxation(z_k, r_k)        # Aitken, IQN-ILS, Newton, …
 
-until ``‖r_k‖ / ‖d̃‖ < tol_displacement`` and the flow rate on the updated wall ``d̃`` differs
-from that of the iterate ``d_k`` by less than ``tol_flow_rate`` (relative). The returned state
-is ``d = d̃`` with the fluid solved on it, so the reported constriction height, pressure and
+until ``‖r_k‖ / ‖z̃‖ < tol_displacement`` and the flow rate on the updated wall ``z̃`` differs
+from that of the iterate ``z_k`` by less than ``tol_flow_rate`` (relative). The returned state
+is ``z = z̃`` with the fluid solved on it, so the reported constriction height, pressure and
 flow rate belong to one consistent wall shape. The recorded flow-rate residuals are the
 change between successive iterates while the wall still moves, and that final check after.
 
@@ -36,13 +38,13 @@ from .relaxation import AitkenRelaxation, Relaxation
 from .walls import Wall
 
 
-def _jacobian_at(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,
+def _jacobian_at(wall: Wall, fluid: FluidModel, state: FloatArray, pressure_drop_Pa: float,
                  outlet_pressure_Pa: float) -> FloatArray:
-    jac = residual_jacobian(wall, fluid, gap, pressure_drop_Pa, outlet_pressure_Pa)
+    jac = wall.response_jacobian(fluid, state, pressure_drop_Pa, outlet_pressure_Pa)
     if jac is None:
-        raise ValueError("the Newton strategy needs the wall's compliance matrix "
-                         "(coupling.operator = 'compliance' or 'auto')")
-    return jac
+        raise ValueError("the Newton strategy needs the wall's Jacobian (a first-order wall: "
+                         "coupling.operator = 'compliance' or 'auto')")
+    return np.asarray(jac) - np.eye(state.size)
 
 
 @dataclass(frozen=True)
@@ -83,14 +85,27 @@ class CoupledSolution:
     ----------
     pressure_drop_Pa : float
         Imposed ``p0 − ps`` (Pa).
+    x_m : (n,) array
+        The fluid's stations (m) of the steady state (fixed for a first-order wall; the
+        deformed wetted surface for an exact-geometry wall).
+    h_rest_m : (n,) array
+        The gap at rest (m) at the material points of those stations.
     gap_m : (n,) array
-        Deformed gap ``h = h_rest − d`` (m) on the wall's grid.
+        Deformed gap ``h`` (m).
     displacement_m : (n,) array
-        Gap reduction ``d`` (m).
+        Gap reduction ``h_rest − h`` (m).
     fluid : FluidSolution
         Fluid solution on the deformed gap.
     rigid : FluidSolution
         Fluid solution on the gap at rest (the rigid-wall reference).
+    state_m : (m,) array
+        The wall's state (m): ``displacement_m`` for a first-order wall, the wetted nodes'
+        displacement for an exact-geometry wall.
+    constriction_x_m, constriction_height_m : float
+        Where the deformed gap is narrowest and its height (m): the minimum of the continuous
+        deformed surface for an exact-geometry wall, of the stations otherwise.
+    constriction_height_rest_m : float
+        The same at rest (m).
     iterations : int
         Coupling iterations used.
     residuals : list of float
@@ -106,25 +121,28 @@ class CoupledSolution:
     displacement_m: FloatArray
     fluid: FluidSolution
     rigid: FluidSolution
+    state_m: FloatArray
+    constriction_x_m: float
+    constriction_height_m: float
+    constriction_height_rest_m: float
     iterations: int
     residuals: list[float] = field(default_factory=list)
     flow_rate_residuals: list[float] = field(default_factory=list)
     strategy: str = "aitken"
     converged: bool = True
 
-    @property
-    def constriction_height_m(self) -> float:
-        """Minimum deformed gap (m)."""
-        return self.fluid.constriction_height_m
 
-    @property
-    def constriction_height_rest_m(self) -> float:
-        """Minimum gap at rest (m)."""
-        return self.rigid.constriction_height_m
-
-
-def _channel(wall: Wall, gap: FloatArray) -> Channel:
-    return Channel(wall.x_m, gap, wall.width_m, wall.inlet_height_m)
+def _open_channel(wall: Wall, state: FloatArray, pressure_drop_Pa: float, k: int,
+                  residuals: list[float]) -> Channel:
+    """``wall.channel(state)``, or :class:`ClosureError` where its gap is ≤ 0."""
+    ch = wall.channel(state)
+    if np.any(ch.h_m <= 0):
+        i = int(np.argmin(ch.h_m))
+        raise ClosureError(
+            f"closure at Δp = {pressure_drop_Pa:.6g} Pa: the wall reached the opposite wall "
+            f"at x = {ch.x_m[i]:.6g} m (gap {ch.h_m[i]:.3g} m) in iteration {k}; contact is "
+            "not modelled", pressure_drop_Pa, k, residuals, float(ch.x_m[i]))
+    return ch
 
 
 def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
@@ -140,13 +158,6 @@ def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
             f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
 
 
-def _wall_response(wall: Wall, sol: FluidSolution) -> FloatArray:
-    """The wall's gap reduction under the fluid's pressure, and its shear when the wall
-    applies it (``wall.applies_shear``) and the model computes it."""
-    shear = sol.wall_shear_lower_Pa if wall.applies_shear else None
-    return np.asarray(wall.displacement(sol.pressure_Pa, shear))
-
-
 def _relative_change(new: float, old: float | None) -> float:
     """``|new − old| / |new|`` (1 without a previous value, 0 when both vanish)."""
     if old is None:
@@ -154,22 +165,6 @@ def _relative_change(new: float, old: float | None) -> float:
     if new == 0.0:
         return 0.0 if old == 0.0 else 1.0
     return abs(new - old) / abs(new)
-
-
-def residual_jacobian(wall: Wall, fluid: FluidModel, gap: FloatArray, pressure_drop_Pa: float,
-                      outlet_pressure_Pa: float) -> FloatArray | None:
-    """``∂r/∂d = −C ∂p/∂h − I`` (n, n) at the gap ``h``, or None without a compliance matrix.
-
-    ``C`` is the wall's compliance; ``∂p/∂h`` the fluid model's ``pressure_jacobian`` (exact,
-    or the approximation that the Newton strategy corrects by Broyden updates, as the model
-    declares in ``jacobian_kind``).
-    """
-    compliance = wall.compliance
-    if compliance is None:
-        return None
-    p_h = fluid.pressure_jacobian(_channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa)
-    cp = compliance @ p_h  # dense @ sparse (Bernoulli) or dense @ dense
-    return np.asarray(-np.asarray(cp) - np.eye(gap.size))
 
 
 def solve_coupled(
@@ -197,8 +192,9 @@ def solve_coupled(
         Tolerances and iteration limit.
     relaxation : Relaxation, optional
         Update strategy (default Aitken from ω = 0.5); it is reset before use.
-    initial_displacement_m : (n,) array, optional
-        Starting gap reduction (m), e.g. a previous sweep point; default zero (rigid shape).
+    initial_displacement_m : array, optional
+        Starting state of the wall (m), e.g. a previous sweep point's ``state_m``; default zero
+        (the shape at rest).
 
     Raises
     ------
@@ -210,51 +206,43 @@ def solve_coupled(
     settings = settings or CouplingSettings()
     relax = relaxation if relaxation is not None else AitkenRelaxation()
     relax.reset()
-    h_rest = wall.h_rest_m
-    rigid = _fluid(fluid, _channel(wall, h_rest), pressure_drop_Pa, outlet_pressure_Pa, 0, [])
-    d = (np.zeros_like(h_rest) if initial_displacement_m is None
+    zero = np.zeros(wall.state_size)
+    rest = wall.channel(zero)
+    rigid = _fluid(fluid, rest, pressure_drop_Pa, outlet_pressure_Pa, 0, [])
+    x_rest, h_rest_c = wall.constriction(zero)
+    z = (zero.copy() if initial_displacement_m is None
          else np.array(initial_displacement_m, dtype=float, copy=True))
     residuals: list[float] = []
     phi_residuals: list[float] = []
     phi_prev: float | None = None
     for k in range(1, settings.max_iterations + 1):
-        gap = h_rest - d
-        if np.any(gap <= 0):
-            i = int(np.argmin(gap))
-            raise ClosureError(
-                f"closure at Δp = {pressure_drop_Pa:.6g} Pa: the wall reached the opposite wall "
-                f"at x = {wall.x_m[i]:.6g} m (gap {gap[i]:.3g} m) in iteration {k}; contact is "
-                "not modelled", pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
-        sol = _fluid(fluid, _channel(wall, gap), pressure_drop_Pa, outlet_pressure_Pa, k,
-                     residuals)
-        d_new = _wall_response(wall, sol)
-        r = d_new - d
-        res = float(np.linalg.norm(r) / max(np.linalg.norm(d_new),
+        ch = _open_channel(wall, z, pressure_drop_Pa, k, residuals)
+        sol = _fluid(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
+        z_new = np.asarray(wall.response(sol, z))
+        r = z_new - z
+        res = float(np.linalg.norm(r) / max(np.linalg.norm(z_new),
                                             settings.absolute_displacement_m * np.sqrt(r.size)))
         phi = sol.flow_rate_m3_s
         residuals.append(res)
         if res < settings.tolerance_displacement:
             # the wall has stopped moving: check the flow rate on the updated wall
-            gap_new = h_rest - d_new
-            if np.any(gap_new <= 0):
-                i = int(np.argmin(gap_new))
-                raise ClosureError(
-                    f"closure at Δp = {pressure_drop_Pa:.6g} Pa at x = {wall.x_m[i]:.6g} m",
-                    pressure_drop_Pa, k, residuals, float(wall.x_m[i]))
-            final = _fluid(fluid, _channel(wall, gap_new), pressure_drop_Pa,
-                           outlet_pressure_Pa, k, residuals)
+            ch_new = _open_channel(wall, z_new, pressure_drop_Pa, k, residuals)
+            final = _fluid(fluid, ch_new, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
             res_phi = _relative_change(final.flow_rate_m3_s, phi)
             phi_residuals.append(res_phi)
             if res_phi < settings.tolerance_flow_rate:
+                x_c, h_c = wall.constriction(z_new)
                 return CoupledSolution(
-                    pressure_drop_Pa=float(pressure_drop_Pa), x_m=wall.x_m, h_rest_m=h_rest,
-                    gap_m=gap_new, displacement_m=d_new, fluid=final, rigid=rigid,
-                    iterations=k, residuals=residuals, flow_rate_residuals=phi_residuals,
-                    strategy=relax.name)
+                    pressure_drop_Pa=float(pressure_drop_Pa), x_m=ch_new.x_m,
+                    h_rest_m=np.asarray(wall.rest_gap(z_new)), gap_m=ch_new.h_m,
+                    displacement_m=np.asarray(wall.gap_reduction(z_new)), fluid=final,
+                    rigid=rigid, state_m=z_new, constriction_x_m=x_c, constriction_height_m=h_c,
+                    constriction_height_rest_m=h_rest_c, iterations=k, residuals=residuals,
+                    flow_rate_residuals=phi_residuals, strategy=relax.name)
         else:
             phi_residuals.append(_relative_change(phi, phi_prev))
         phi_prev = phi
-        d = relax.update(d, r, partial(_jacobian_at, wall, fluid, gap, pressure_drop_Pa,
+        z = relax.update(z, r, partial(_jacobian_at, wall, fluid, z, pressure_drop_Pa,
                                        outlet_pressure_Pa))
     raise ConvergenceError(
         f"coupling did not converge at Δp = {pressure_drop_Pa:.6g} Pa in "

@@ -17,7 +17,7 @@ import numpy as np
 
 from .._types import FloatArray
 from ..errors import ClosureError, CouplingError, SolveError
-from ..fluid.base import Channel, FluidModel
+from ..fluid.base import FluidModel
 from .iteration import CoupledSolution, CouplingSettings, solve_coupled
 from .relaxation import Relaxation
 from .walls import Wall
@@ -221,7 +221,9 @@ def sweep(
     dps = np.sort(np.asarray(pressure_drops_Pa, dtype=float))
     history: list[tuple[float, FloatArray]] = []
     points: list[SweepPoint] = []
-    rest = Channel(wall.x_m, wall.h_rest_m, wall.width_m, wall.inlet_height_m)
+    zero = np.zeros(wall.state_size)
+    rest = wall.channel(zero)
+    _, h_rest_c = wall.constriction(zero)
 
     def predictor(dp: float) -> FloatArray | None:
         if len(history) >= 2:
@@ -241,7 +243,7 @@ def sweep(
         try:
             rigid = fluid.solve(rest, float(dp), outlet_pressure_Pa)
         except (SolveError, ValueError, ArithmeticError) as err:
-            pt = SweepPoint(float(dp), float("nan"), float(np.min(wall.h_rest_m)), "fluid-failed",
+            pt = SweepPoint(float(dp), float("nan"), h_rest_c, "fluid-failed",
                             None, f"at Δp = {dp:g} Pa the {fluid.name} model failed on the rigid "
                             f"channel: {type(err).__name__}: {err}", 0)
             points.append(pt)
@@ -267,7 +269,7 @@ def sweep(
                             sub = float(subs[k])
                             sol = attempt(sub)
                             spent += sol.iterations
-                            history.append((sub, sol.displacement_m))
+                            history.append((sub, sol.state_m))
                         break
                     except CouplingError as err2:
                         spent += err2.iterations
@@ -276,13 +278,13 @@ def sweep(
                                    f"sub-steps from {start:g} Pa: sub-step {k + 1} of {parts} "
                                    f"(Δp = {sub:g} Pa) failed: {err2}")
         if sol is not None:
-            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
-                            "converged", sol, "", spent)
+            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, h_rest_c, "converged", sol, "",
+                            spent)
             if not history or history[-1][0] != float(dp):
-                history.append((float(dp), sol.displacement_m))
+                history.append((float(dp), sol.state_m))
         else:
-            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, rigid.constriction_height_m,
-                            failure.outcome, None, message, spent)
+            pt = SweepPoint(float(dp), rigid.flow_rate_m3_s, h_rest_c, failure.outcome, None,
+                            message, spent)
         points.append(pt)
         if progress:
             progress(pt)

@@ -1,8 +1,15 @@
 r"""Walls: what the coupling needs from a structure.
 
-A wall lives on the fluid grid ``x_i``: it knows the gap at rest ``h_rest(x_i)`` and answers the
-question "given the wall pressure ``p(x_i)``, how much does the gap close?" with the gap
-reduction ``d(x_i)`` (m), so the deformed gap is ``h = h_rest − d``.
+A wall has a **state** ``z`` (a vector the coupling iterates on), makes the fluid's
+**channel** for a state (stations, gap), and gives its **response** ``z̃`` to the fluid's load
+on that channel; a steady state is ``z̃(z) = z`` (:class:`Wall`). Two kinds:
+
+* **first-order walls** (:class:`GapWall`: :class:`FEWall`, :class:`WinklerWall` and the curved
+  wall): the state is the gap reduction ``d(x_i)`` (m) on fixed stations ``x_i``, the channel
+  ``h = h_rest − d``, and the response "given the wall pressure ``p(x_i)``, how much does the gap
+  close?" — the paper's small-deformation setting;
+* **exact-geometry walls** (:mod:`.exact_wall`): the state is the displacement of the wetted
+  nodes; the fluid sees the deformed surface and the pressure follows it.
 
 :class:`FEWall` is a finite-element solid whose deforming surface lies under a rigid flat
 opposite wall. A wetted point at rest ``(x_i, y_i)`` moves by ``u = (u_x, u_y)``; to first order
@@ -32,23 +39,104 @@ import numpy as np
 import scipy.sparse as sp
 
 from .._types import FloatArray
+from ..fluid.base import Channel, FluidModel, FluidSolution, exact_pressure_jacobian
 from ..solid import LinearSolid, SolidState
 
 
 class Wall(Protocol):
-    """A deformable wall seen on the fluid grid: what the coupling loop needs.
+    """A deformable wall as the coupling loop sees it.
 
     Attributes
     ----------
-    x_m, h_rest_m : (n,) arrays
-        Fluid grid (m) and gap at rest (m).
     width_m, inlet_height_m : float
         Span width and inlet height of the channel (m).
     applies_shear : bool
-        Whether :meth:`displacement` uses the fluid's wall shear (else it is ignored).
-    compliance : (n, n) array or None
-        ``∂d/∂p`` (m/Pa) when the wall has it (linear walls; Newton and continuation need it),
-        else None.
+        Whether :meth:`response` uses the fluid's wall shear.
+    state_size : int
+        Length of the state vector ``z``; ``z = 0`` is the wall at rest.
+    """
+
+    width_m: float
+    inlet_height_m: float
+
+    @property
+    def applies_shear(self) -> bool:
+        """Whether the wall is loaded by the fluid's wall shear too."""
+        ...
+
+    @property
+    def state_size(self) -> int:
+        """Length of the state vector."""
+        ...
+
+    def channel(self, state: FloatArray) -> Channel:
+        """The fluid's channel for a state (its gap may be ≤ 0: closure, checked by the
+        caller)."""
+        ...
+
+    def response(self, fluid: FluidSolution, state: FloatArray) -> FloatArray:
+        """The wall's state ``z̃`` under the fluid's load on ``channel(state)``."""
+        ...
+
+    def gap_reduction(self, state: FloatArray) -> FloatArray:
+        """``h_rest − h`` (m) at the stations of ``channel(state)``."""
+        ...
+
+    def rest_gap(self, state: FloatArray) -> FloatArray:
+        """The gap at rest (m) at the material points of the stations of ``channel(state)``."""
+        ...
+
+    def constriction(self, state: FloatArray) -> tuple[float, float]:
+        """Position (m, streamwise) and height (m) of the narrowest gap of a state."""
+        ...
+
+    def response_jacobian(self, fluid: FluidModel, state: FloatArray, pressure_drop_Pa: float,
+                          outlet_pressure_Pa: float, exact: bool = False) -> FloatArray | None:
+        """``∂z̃/∂z`` (state_size, state_size), or None when the wall cannot give it.
+
+        ``exact`` asks for the true Jacobian (continuation); otherwise an approximate fluid
+        Jacobian (``fluid.jacobian_kind == "approximate"``) may be used.
+        """
+        ...
+
+
+class SolidWall(Wall, Protocol):
+    """A wall backed by a finite-element solid: its compliance operator (kept in the cache)
+    and the full solid state of a coupled state."""
+
+    @property
+    def compliance(self) -> FloatArray | None:
+        """The compliance operator if built, else None."""
+        ...
+
+    @property
+    def compliance_shape(self) -> tuple[int, int]:
+        """Shape of :meth:`compliance_matrix`."""
+        ...
+
+    def operator_key(self) -> str:
+        """SHA-256 of everything the compliance operator depends on."""
+        ...
+
+    def compliance_matrix(self) -> FloatArray:
+        """Build the compliance operator (one factorised solve per column)."""
+        ...
+
+    def set_compliance(self, matrix: FloatArray) -> None:
+        """Use a precomputed compliance operator."""
+        ...
+
+    def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:
+        """The full solid state (displacement and solid-pressure fields) of a coupled state."""
+        ...
+
+
+class GapWall:
+    """The first-order wall: the state is the gap reduction ``d`` (m) on fixed stations.
+
+    Subclasses set ``x_m`` and ``h_rest_m`` (n,), ``width_m``, ``inlet_height_m`` and implement
+    :meth:`displacement` (``d`` for a wall pressure) and the ``compliance`` property
+    (``∂d/∂p``, or None).
     """
 
     x_m: FloatArray
@@ -59,23 +147,63 @@ class Wall(Protocol):
     @property
     def applies_shear(self) -> bool:
         """Whether the wall is loaded by the fluid's wall shear too."""
-        ...
+        return False
 
     @property
     def compliance(self) -> FloatArray | None:
         """``∂d/∂p`` (m/Pa), shape (n, n), or None."""
-        ...
+        return None
 
     def displacement(self, pressure_Pa: FloatArray,
                      shear_Pa: FloatArray | None = None) -> FloatArray:
         """Gap reduction ``d`` (m), shape (n,), for the wall pressure (Pa), shape (n,), and the
-        wall shear stress (Pa) where the wall applies it (``applies_shear``); walls that do
-        not apply shear ignore it."""
-        ...
+        wall shear stress (Pa) where the wall applies it."""
+        raise NotImplementedError
+
+    @property
+    def state_size(self) -> int:
+        """``n``, the number of stations."""
+        return int(self.x_m.size)
+
+    def channel(self, state: FloatArray) -> Channel:
+        """``h = h_rest − d`` on the fixed stations."""
+        return Channel.unchecked(self.x_m, self.h_rest_m - state, self.width_m,
+                                 self.inlet_height_m)
+
+    def response(self, fluid: FluidSolution, state: FloatArray) -> FloatArray:
+        """``d`` under the fluid's pressure (and shear when applied)."""
+        shear = fluid.wall_shear_lower_Pa if self.applies_shear else None
+        return np.asarray(self.displacement(fluid.pressure_Pa, shear))
+
+    def gap_reduction(self, state: FloatArray) -> FloatArray:
+        """The state itself."""
+        return np.asarray(state)
+
+    def rest_gap(self, state: FloatArray) -> FloatArray:
+        """``h_rest`` on the fixed stations."""
+        return self.h_rest_m
+
+    def constriction(self, state: FloatArray) -> tuple[float, float]:
+        """The station with the smallest gap (the first if several)."""
+        h = self.h_rest_m - state
+        i = int(np.argmin(h))
+        return float(self.x_m[i]), float(h[i])
+
+    def response_jacobian(self, fluid: FluidModel, state: FloatArray, pressure_drop_Pa: float,
+                          outlet_pressure_Pa: float, exact: bool = False) -> FloatArray | None:
+        """``∂d̃/∂d = −C ∂p/∂h`` with the compliance ``C``, or None without it."""
+        compliance = self.compliance
+        if compliance is None:
+            return None
+        ch = self.channel(state)
+        p_h = (exact_pressure_jacobian(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa) if exact
+               else fluid.pressure_jacobian(ch, pressure_drop_Pa, outlet_pressure_Pa))
+        cp = compliance @ p_h  # dense @ sparse (Bernoulli) or dense @ dense
+        return np.asarray(-np.asarray(cp))
 
 
 @dataclass(frozen=True)
-class WinklerWall:
+class WinklerWall(GapWall):
     """Spring-bed wall: ``d(x) = −(p(x) − p_ref) / k``; suction (p < p_ref) narrows the gap.
 
     Attributes
@@ -97,11 +225,6 @@ class WinklerWall:
     inlet_height_m: float
     reference_pressure_Pa: float = 0.0
 
-    @property
-    def applies_shear(self) -> bool:
-        """Springs carry no shear."""
-        return False
-
     def displacement(self, pressure_Pa: FloatArray,
                      shear_Pa: FloatArray | None = None) -> FloatArray:
         """``−(p − p_ref)/k`` (m); springs carry no shear."""
@@ -115,7 +238,7 @@ class WinklerWall:
 
 class LinearFEWall(ABC):
     """What linear finite-element walls share: the compliance matrix, its cache key, and the
-    full solid state behind a wall pressure. A :class:`Wall`.
+    full solid state behind the last load. A :class:`Wall`.
 
     Subclasses set ``solid``, ``load_operator`` (ndofs, n), ``sampling`` (n, ndofs_u), ``x_m``,
     ``h_rest_m``, ``width_m``, ``inlet_height_m``, ``operator``, ``solves`` and ``_compliance``
@@ -142,13 +265,13 @@ class LinearFEWall(ABC):
         return self._applies_shear
 
     @abstractmethod
-    def displacement(self, pressure_Pa: FloatArray,
-                     shear_Pa: FloatArray | None = None) -> FloatArray:
-        """Gap reduction ``d`` (m), shape (n,), for the wall pressure (Pa) on the grid."""
+    def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:
+        """The full solid state (displacement and solid-pressure fields) of a coupled state."""
 
-    @abstractmethod
-    def state(self, pressure_Pa: FloatArray, shear_Pa: FloatArray | None = None) -> SolidState:
-        """The full solid state (displacement and solid-pressure fields) for a wall load."""
+    @property
+    def compliance_shape(self) -> tuple[int, int]:
+        """Shape of :meth:`compliance_matrix`."""
+        return (int(self.x_m.size), int(self.x_m.size))
 
     @property
     def compliance(self) -> FloatArray | None:
@@ -157,9 +280,9 @@ class LinearFEWall(ABC):
 
     def set_compliance(self, matrix: FloatArray) -> None:
         """Use a precomputed compliance matrix (e.g. from the on-disk cache)."""
-        n = self.x_m.size
-        if matrix.shape != (n, n):
-            raise ValueError(f"compliance matrix must have shape {(n, n)}, got {matrix.shape}")
+        if matrix.shape != self.compliance_shape:
+            raise ValueError(f"compliance matrix must have shape {self.compliance_shape}, got "
+                             f"{matrix.shape}")
         self._compliance = np.array(matrix, dtype=float)
 
     def operator_key(self) -> str:
@@ -189,7 +312,7 @@ class LinearFEWall(ABC):
         return np.asarray(self.sampling @ u)
 
 
-class FEWall(LinearFEWall):
+class FEWall(LinearFEWall, GapWall):
     """A linear elastic solid whose wetted surface faces a rigid flat wall.
 
     Parameters
@@ -287,3 +410,8 @@ class FEWall(LinearFEWall):
         if shear_Pa is not None and self.shear_operator is not None:
             load = load + self.shear_operator @ shear_Pa
         return self.solid.solve(load)
+
+    def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:
+        """The solid state under the fluid's pressure (and shear when applied)."""
+        return self.state(fluid.pressure_Pa,
+                          fluid.wall_shear_lower_Pa if self.applies_shear else None)

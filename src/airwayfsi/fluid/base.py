@@ -99,6 +99,18 @@ class Channel:
         return cls(np.asarray(x_m, dtype=float), h, width_m,
                    float(h[0]) if inlet_height_m is None else inlet_height_m, lower_wall_m)
 
+    @classmethod
+    def unchecked(cls, x_m: FloatArray, h_m: FloatArray, width_m: float, inlet_height_m: float,
+                  lower_wall_m: FloatArray | None = None) -> Channel:
+        """A channel built without the checks, for a coupled state whose gap may have closed
+        (h ≤ 0: the coupling checks that before any fluid model sees it)."""
+        ch = object.__new__(cls)
+        for name, value in (("x_m", np.asarray(x_m, dtype=float)),
+                            ("h_m", np.asarray(h_m, dtype=float)), ("width_m", width_m),
+                            ("inlet_height_m", inlet_height_m), ("lower_wall_m", lower_wall_m)):
+            object.__setattr__(ch, name, value)
+        return ch
+
     def with_gap(self, h_m: FloatArray) -> Channel:
         """The same channel with another gap (m), shape (n,); the lower wall stays."""
         return Channel(self.x_m, h_m, self.width_m, self.inlet_height_m, self.lower_wall_m)

@@ -71,7 +71,7 @@ def assumptions(runs: dict[str, CaseRun]) -> list[tuple[str, str, str]]:
              f"ν = {c.material.poisson_ratio:g}, plane strain, small deformations"),
             (label, "elements", f"{c.material.element}, curved 6-node triangles, "
              f"{run.case.mesh.nelements} elements, {run.case.solid.ndofs} dofs"),
-            (label, "fluid grid", f"{run.case.wall.x_m.size} stations on the wetted surface"),
+            (label, "fluid grid", f"{run.table1.x_m.size} stations on the wetted surface"),
             (label, "air", f"ρ = {c.fluid.density_kg_m3:g} kg/m³, μ = {c.fluid.viscosity_Pa_s:g}"
              " Pa·s (assumed)"),
             (label, "outlet pressure ps", f"{c.fluid.outlet_pressure_Pa:g} Pa (gauge)"),
@@ -162,7 +162,7 @@ def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str,
     parts += ["## Mesh, grids and solver", ""]
     for label, run in runs.items():
         parts.append(f"- {label}: {run.case.mesh.nelements} elements, "
-                     f"{run.case.solid.ndofs} dofs, {run.case.wall.x_m.size} fluid stations; "
+                     f"{run.case.solid.ndofs} dofs, {run.table1.x_m.size} fluid stations; "
                      f"sweep {len(run.sweep.points)} points, "
                      f"{sum(p.iterations for p in run.sweep.points)} coupling iterations")
     if meta["skipped"]:

@@ -109,9 +109,25 @@ def invitro(values: dict[str, str]) -> None:
         values["recovery_fails_mm"] = "none"
     except FluidSolveError as err:
         values["recovery_fails_mm"] = sig(getattr(err, "x_m", float("nan")) * 1e3, 1)
-    shear = af.build_case(config_from_dict({"fluid": {"model": "rnsp",
-                                                      "apply_wall_shear": True}})).solve()
-    values["wall_shear_on_solid_pct"] = sig(100 * (narrowing(shear) / narrowing(r) - 1), 2)
+    # wall shear needs the linearised wall; compare with the same wall without it
+    lin = {"model": "rnsp"}, {"geometry": "linearised"}
+    plain = af.build_case(config_from_dict({"fluid": lin[0], "wall": lin[1]})).solve()
+    shear = af.build_case(config_from_dict({"fluid": {**lin[0], "apply_wall_shear": True},
+                                            "wall": lin[1]})).solve()
+    values["wall_shear_on_solid_pct"] = sig(100 * (narrowing(shear) / narrowing(plain) - 1), 2)
+
+
+def geometry(values: dict[str, str]) -> None:
+    """Exact against linearised wall geometry, in vitro at 600 Pa: Table 1 and E = 5e4 Pa."""
+    for key, e in (("", 8e5), ("_E5e4", 5e4)):
+        sols = {g: af.build_case(config_from_dict({"material": {"youngs_modulus_Pa": e},
+                                                   "wall": {"geometry": g}})).solve()
+                for g in ("exact", "linearised")}
+        ratio = narrowing(sols["exact"]) / narrowing(sols["linearised"])
+        values[f"exact_minus_linearised{key}_pct"] = sig(100 * (ratio - 1), 2 if key else 1)
+        if key:
+            values[f"exact_constriction_x{key}_um"] = sig(
+                sols["exact"].constriction_x_m * 1e6, 2)
 
 
 def reproduction(values: dict[str, str]) -> None:
@@ -189,7 +205,7 @@ def soft_tube(values: dict[str, str]) -> None:
     values["ex02_plateau_Pa"] = f"{mod.limitation['plateau_Pa']:.0f}"
 
 
-STEPS: list[Callable[[dict[str, str]], None]] = [invitro, sweeps, reproduction, palate,
+STEPS: list[Callable[[dict[str, str]], None]] = [invitro, geometry, sweeps, reproduction, palate,
                                                  navier_stokes, soft_tube]
 
 

@@ -28,7 +28,8 @@ PRESSURE_DROPS_PA = np.linspace(0.0, 900.0, 19)
 MESH = {"size_min_m": 4e-4, "size_max_m": 2e-3}  # coarse: the narrowing converges fast
 
 config = config_from_dict({"mesh": MESH, "material": {"youngs_modulus_Pa": YOUNGS_MODULUS_PA},
-                           "coupling": {"strategy": "newton"}})
+                           "coupling": {"strategy": "newton"},
+                           "wall": {"geometry": "linearised"}})  # the paper's model
 case = af.build_case(config)
 curve = case.sweep(PRESSURE_DROPS_PA)
 limitation = curve.flow_limitation()

@@ -185,7 +185,8 @@ def test_fluid_navier_stokes_reference_agrees_with_rnsp(tmp_path: Path) -> None:
 
 
 def test_sweep_with_continuation_writes_the_branch(tmp_path: Path) -> None:
-    cfg = write(tmp_path, "c.toml", COARSE_TOML + "[material]\nyoungs_modulus_Pa = 5e3\n")
+    cfg = write(tmp_path, "c.toml", COARSE_TOML + "[material]\nyoungs_modulus_Pa = 5e3\n"
+                "[wall]\ngeometry = \"linearised\"\n")
     out = tmp_path / "sweep"
     r = runner.invoke(app, ["sweep", str(cfg), "--out", str(out), "--dp-min", "100",
                             "--dp-max", "500", "--points", "5", "--continuation", "15"])
@@ -203,14 +204,16 @@ def test_sweep_with_continuation_writes_the_branch(tmp_path: Path) -> None:
 
 def test_summary_keys_have_one_meaning_each(tmp_path: Path) -> None:
     """max_displacement_m is the largest nodal |u| (the palate's small-deformation check finds
-    the same), max_gap_change_m the largest |d| on the fluid grid; in vitro |d| exceeds |u|
+    the same), max_gap_change_m the largest |d| on the fluid grid: with the exact geometry the
+    gap cannot change by more than the wall moves; with the first-order gap it exceeds |u|
     where the wall is steep (d = u_y − y′u_x)."""
-    cfg = write(tmp_path, "c.toml", COARSE_TOML)
-    r = runner.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "iv")])
-    assert r.exit_code == 0, r.output
-    s = json.loads((tmp_path / "iv" / "summary.json").read_text())
-    assert s["max_gap_change_m"] > s["max_displacement_m"] > 0
-    assert s["max_gap_reduction_m"] <= s["max_gap_change_m"]
+    for geometry, more in (("exact", False), ("linearised", True)):
+        cfg = write(tmp_path, "c.toml", COARSE_TOML + f'[wall]\ngeometry = "{geometry}"\n')
+        r = runner.invoke(app, ["run", str(cfg), "--out", str(tmp_path / geometry)])
+        assert r.exit_code == 0, r.output
+        s = json.loads((tmp_path / geometry / "summary.json").read_text())
+        assert (s["max_gap_change_m"] > s["max_displacement_m"]) is more
+        assert s["max_gap_reduction_m"] <= s["max_gap_change_m"] and s["max_displacement_m"] > 0
     pal = write(tmp_path, "p.toml", 'case = "palate"\n')
     r = runner.invoke(app, ["run", str(pal), "--out", str(tmp_path / "pal")])
     assert r.exit_code == 0, r.output

@@ -78,9 +78,9 @@ def test_continuation_of_the_invitro_branch_matches_coupled_solves() -> None:
     case = af.build_case(cfg)
     start = case.solve(600.0)
     prob = WallProblem(case.wall, case.fluid)
-    br = trace_branch(prob, start.displacement_m, 600.0, step=0.2, steps=4)
+    br = trace_branch(prob, start.state_m, 600.0, step=0.2, steps=4)
     assert br.folds == []  # no fold at E = 8e5 Pa in this range
     for p in br.points[1:]:
         ref = case.solve(p.pressure_drop_Pa)
-        assert np.max(np.abs(p.displacement_m - ref.displacement_m)) < 1e-8 * np.max(
-            np.abs(ref.displacement_m))
+        assert np.max(np.abs(p.displacement_m - ref.state_m)) < 1e-8 * np.max(
+            np.abs(ref.state_m))

@@ -9,13 +9,18 @@ import airwayfsi as af
 from airwayfsi.config import config_from_dict
 
 
-def test_compliance_operator_equals_the_sparse_solve(coarse_case: af.Case) -> None:
-    wall = coarse_case.wall
-    coarse_case.ensure_compliance()
+@pytest.mark.parametrize("geometry", ["exact", "linearised"])
+def test_compliance_operator_equals_the_sparse_solve(geometry: str) -> None:
+    """The dense compliance path and a sparse solve give the same response."""
+    base = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}, "wall": {"geometry": geometry}}
+    dense_case = af.build_case(config_from_dict({**base, "coupling": {"operator": "compliance"}}))
+    direct_case = af.build_case(config_from_dict({**base, "coupling": {"operator": "direct"}}))
     rng = np.random.default_rng(1)
-    for p in (np.linspace(600, -60, wall.x_m.size), rng.normal(size=wall.x_m.size) * 100):
-        dense = wall.displacement(p)
-        sparse = np.asarray(wall.sampling @ wall.state(p).displacement)
+    n = dense_case.wall.state_size
+    for z in (np.zeros(n), rng.normal(size=n) * 1e-6):
+        sol = dense_case.fluid.solve(dense_case.wall.channel(z), 600.0)
+        dense = dense_case.wall.response(sol, z)
+        sparse = direct_case.wall.response(sol, z)
         assert np.max(np.abs(dense - sparse)) <= 1e-10 * np.max(np.abs(sparse))
 
 
@@ -70,8 +75,10 @@ def test_sweep_shows_flow_limitation(coarse_case: af.Case) -> None:
 
 
 def test_soft_wall_reports_closure_not_a_state() -> None:
+    """The paper's first-order model closes the gap at E = 2 kPa, 600 Pa."""
     cfg = config_from_dict({"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3},
-                            "material": {"youngs_modulus_Pa": 2e3}})
+                            "material": {"youngs_modulus_Pa": 2e3},
+                            "wall": {"geometry": "linearised"}})
     case = af.build_case(cfg)
     with pytest.raises(af.ClosureError):
         case.solve(600.0)
@@ -89,10 +96,12 @@ def test_mesh_convergence_of_the_narrowing() -> None:
     assert abs(out[2] - out[1]) <= abs(out[1] - out[0]) + 1e-3 * out[2]
 
 
-def test_every_case_checks_small_deformations() -> None:
+@pytest.mark.parametrize("geometry", ["exact", "linearised"])
+def test_every_case_checks_small_deformations(geometry: str) -> None:
     """In vitro too: at Table 1 the wall moves by 0.8 % of hc (no warning); at E = 5 kPa by more
-    than hc itself, with a warning that says which assumption fails."""
-    base = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}}
+    than hc itself. The gap warning names the first-order gap, so it is given for a linearised
+    wall only; the strain warning holds for both, as the solid is linear either way."""
+    base = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}, "wall": {"geometry": geometry}}
     stiff = af.build_case(config_from_dict(base))
     sol = stiff.solve()
     rep = stiff.report(sol, stiff.solid_state(sol))
@@ -102,4 +111,8 @@ def test_every_case_checks_small_deformations() -> None:
     sol = soft.solve()
     rep = soft.report(sol, soft.solid_state(sol))
     assert rep["small_deformation"]["max_displacement_over_gap"] > 1.0
-    assert any("of the gap at rest" in w and "outside its range" in w for w in rep["warnings"])
+    gap = [w for w in rep["warnings"] if "of the gap at rest" in w]
+    assert len(gap) == (geometry == "linearised")
+    assert all("outside its range" in w for w in rep["warnings"])
+    assert any("validity.max_strain" in w for w in rep["warnings"])
+    assert rep["small_deformation"]["gap_check_applies"] == (geometry == "linearised")

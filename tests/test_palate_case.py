@@ -15,6 +15,7 @@ from airwayfsi.cases import PalateCase
 from airwayfsi.cli import app
 from airwayfsi.config import config_from_dict
 from airwayfsi.coupling.curved_wall import CurvedWall
+from airwayfsi.coupling.exact_wall import ExactFEWall
 from airwayfsi.geometry.palate import default_pharynx, default_velum
 from airwayfsi.geometry.polygon import local_thickness, points_in_polygon
 from airwayfsi.io.inputs import write_contour_csv
@@ -37,8 +38,10 @@ def test_default_palate_narrows_at_table_1(palate_case: PalateCase) -> None:
     assert (cfg.fluid.pressure_drop_Pa, cfg.fluid.separation_coefficient) == (70.0, 1.2)
     assert (cfg.material.youngs_modulus_Pa, cfg.material.poisson_ratio) == (5e4, 0.499)
     wall = palate_case.wall
-    assert isinstance(wall, CurvedWall)
-    assert np.min(wall.h_rest_m) == pytest.approx(8.5e-3, rel=1e-12)
+    assert isinstance(wall, ExactFEWall)  # the default geometry
+    rest = np.zeros(wall.state_size)
+    assert wall.constriction(rest)[1] == pytest.approx(8.5e-3, rel=1e-12)  # the surface's
+    assert np.min(wall.h_rest_m) == pytest.approx(8.5e-3, rel=1e-5)  # its nodes'
     assert np.all(np.diff(wall.x_m) > 0)
     sol = palate_case.solve()
     ratio = sol.constriction_height_m / sol.constriction_height_rest_m
@@ -55,7 +58,7 @@ def test_load_operator_is_consistent(palate_case: PalateCase) -> None:
     """G·1 is the load of a unit pressure on the airway surface; p_ref on the other faces with
     p = p_ref on the airway (a uniform pressure on a nearly incompressible body clamped on one
     face) barely moves it."""
-    wall = palate_case.wall
+    wall = palate_case.first_order
     assert isinstance(wall, CurvedWall)
     n = wall.x_m.size
     ones = wall.load_operator @ np.ones(n)
@@ -66,10 +69,13 @@ def test_load_operator_is_consistent(palate_case: PalateCase) -> None:
     assert np.max(np.abs(uniform)) < 0.01 * np.max(np.abs(bending))
 
 
-def test_curved_wall_reproduces_fewall_on_the_invitro_case(coarse_case: af.Case) -> None:
+def test_curved_wall_reproduces_fewall_on_the_invitro_case() -> None:
     """Under a flat opposite wall the closest-point gap is the vertical gap: at the top of the
     cylinder CurvedWall and FEWall give the same rest gap and the same gap change."""
+    coarse_case = af.build_case(config_from_dict({
+        "mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}, "wall": {"geometry": "linearised"}}))
     fe = coarse_case.wall
+    assert isinstance(fe, af.FEWall)
     r = coarse_case.config.geometry.radius_m
     h0 = coarse_case.geometry.channel_height_m
     flat = np.array([[-2 * r, 2 * r], [h0, h0]])
@@ -87,9 +93,10 @@ def test_expiration_reverses_the_channel() -> None:
     cfg = config_from_dict({"case": "palate", "palate": {"flow": "expiration"},
                             "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3}})
     case = af.build_case(cfg)
-    assert isinstance(case.wall, CurvedWall)
+    assert isinstance(case, PalateCase) and isinstance(case.first_order, CurvedWall)
     root = case.geometry.contour.run_points("attached").mean(axis=1)
-    pts = case.wall.curved.wall_points_m
+    pts = case.first_order.curved.wall_points_m
+    assert np.allclose(case.wall.interface(np.zeros(case.wall.state_size))[0], pts)
     assert np.hypot(*(pts[:, 0] - root)) > np.hypot(*(pts[:, -1] - root))
 
 

@@ -8,7 +8,9 @@ import pytest
 import airwayfsi as af
 from airwayfsi.config import config_from_dict
 
-COARSE = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}}
+# the wall shear traction is implemented for the first-order wall (the exact-geometry wall
+# refuses it, tested below)
+COARSE = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}, "wall": {"geometry": "linearised"}}
 
 
 def test_uniform_shear_gives_the_projected_force(coarse_case: af.Case) -> None:
@@ -44,11 +46,16 @@ def test_rnsp_wall_shear_changes_the_narrowing_only_slightly() -> None:
     assert 0 < change < 0.05
 
 
-def test_bernoulli_has_no_shear_to_apply(coarse_case: af.Case) -> None:
+def test_bernoulli_has_no_shear_to_apply() -> None:
     cfg = config_from_dict({**COARSE, "fluid": {"apply_wall_shear": True}})
     a = af.build_case(cfg).solve()
-    b = coarse_case.solve()
+    b = af.build_case(config_from_dict(COARSE)).solve()
     assert a.constriction_height_m == pytest.approx(b.constriction_height_m, rel=1e-12)
+
+
+def test_shear_with_the_exact_geometry_is_rejected_not_ignored() -> None:
+    with pytest.raises(af.ConfigError, match="apply_wall_shear"):
+        config_from_dict({"fluid": {"model": "rnsp", "apply_wall_shear": True}})
 
 
 def test_shear_on_the_palate_is_rejected_not_ignored() -> None:

@@ -252,6 +252,17 @@ class PalateConfig(_Section):
         return self
 
 
+class WallConfig(_Section):
+    """How the fluid sees the deformed wall."""
+
+    geometry: Literal["exact", "linearised"] = Field(
+        "exact", description="exact: the fluid sees the deformed wetted surface (the moved P2 "
+        "nodes), the constriction is the minimum of the continuous deformed surface and the "
+        "pressure follows the surface; linearised: the paper's small-deformation setting, the "
+        "first-order gap change d = u_y − y′u_x (in vitro) or u·e (palate) at fixed stations "
+        "and the load on the surface at rest.")
+
+
 class ValidityConfig(_Section):
     """Checks of the small-deformation (linear) model on every solution, with warnings."""
 
@@ -260,7 +271,8 @@ class ValidityConfig(_Section):
         "body (-).")
     max_displacement_over_gap: float = Field(
         0.2, gt=0, le=10.0, description="Warn above this largest |u| / gap at rest hc (-): "
-        "the first-order gap d = u_y − y′u_x assumes |u| ≪ hc.")
+        "the first-order gap d = u_y − y′u_x assumes |u| ≪ hc (checked when "
+        "wall.geometry = 'linearised').")
     max_strain: float = Field(0.05, gt=0, le=10.0,
                               description="Warn above this largest principal strain (-).")
 
@@ -286,6 +298,7 @@ class Config(_Section):
     mesh: MeshConfig = MeshConfig()
     coupling: CouplingConfig = CouplingConfig()
     study: StudyConfig = StudyConfig()
+    wall: WallConfig = WallConfig()
     validity: ValidityConfig = ValidityConfig()
 
     @model_validator(mode="before")
@@ -314,6 +327,9 @@ class Config(_Section):
             raise ValueError("[palate] applies to case = 'palate' only")
         if self.case == "palate" and self.fluid.apply_wall_shear:
             raise ValueError("fluid.apply_wall_shear is implemented for case = 'invitro' only")
+        if self.fluid.apply_wall_shear and self.wall.geometry == "exact":
+            raise ValueError("fluid.apply_wall_shear is implemented for wall.geometry = "
+                             "'linearised' only")
         return self
 
 

@@ -258,7 +258,8 @@ class Case:
 
     def deformation_check(self, state: SolidState) -> dict[str, Any]:
         """:func:`~airwayfsi.solid.small_deformation_check` with the ``[validity]`` thresholds:
-        |u| against the local thickness and the gap at rest, and the largest strain."""
+        |u| against the local thickness and the gap at rest (a warning for a linearised wall
+        only), and the largest strain."""
         v = self.config.validity
         points, thickness = self.thickness()
         return small_deformation_check(
@@ -266,7 +267,8 @@ class Case:
             self.wall.constriction(np.zeros(self.wall.state_size))[1],
             v.max_displacement_over_thickness,
             v.max_displacement_over_gap, v.max_strain,
-            "the linear, small-deformation model is outside its range here")
+            "the linear, small-deformation model is outside its range here",
+            first_order_gap=self.config.wall.geometry == "linearised")
 
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
         """Case-specific ``summary.json`` entries of a run: the small-deformation check

@@ -3,8 +3,10 @@ pipe, its upper half wetted, its lower half clamped in a rigid cradle (model-def
 
 Pipeline: :class:`~airwayfsi.geometry.InVitroGeometry` → gmsh mesh refined at the cylinder's
 top (:func:`~airwayfsi.geometry.mesh_invitro`) → Taylor–Hood solid clamped on ``clamped`` →
-:class:`~airwayfsi.coupling.FEWall` on the wetted nodes with ``|x| ≤ fluid_extent·R``, under the
-flat upper wall at ``H0 = 2R + hc``.
+the wall on the wetted nodes with ``|x| ≤ fluid_extent·R``, under the flat upper wall at
+``H0 = 2R + hc``: :class:`~airwayfsi.coupling.exact_wall.ExactFEWall` (``wall.geometry =
+"exact"``, the default) or the first-order :class:`~airwayfsi.coupling.FEWall`
+(``"linearised"``).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from .._types import FloatArray
 from ..config import Config
 from ..coupling import FEWall
+from ..coupling.exact_wall import ExactFEWall, FlatWall
 from ..geometry import InVitroGeometry, mesh_invitro
 from ..geometry.mesh import estimate_triangles
 from ..solid import ElasticMaterial, LinearElasticSolid
@@ -58,9 +61,15 @@ def build_invitro(config: Config) -> InVitroCase:
     xf = config.mesh.fluid_extent * geometry.radius_m
     operator: Literal["auto", "direct"] = (
         "direct" if config.coupling.operator == "direct" else "auto")
-    wall = FEWall(solid, "wetted", geometry.channel_height_m, geometry.wall_slope, (-xf, xf),
-                  geometry.width_m, geometry.channel_height_m, operator,
-                  shear=config.fluid.apply_wall_shear)
+    wall: FEWall | ExactFEWall
+    if config.wall.geometry == "exact":
+        wall = ExactFEWall(solid, "wetted", (-geometry.radius_m, geometry.radius_m),
+                           FlatWall(geometry.channel_height_m), geometry.width_m,
+                           geometry.channel_height_m, (-xf, xf), operator=operator)
+    else:
+        wall = FEWall(solid, "wetted", geometry.channel_height_m, geometry.wall_slope,
+                      (-xf, xf), geometry.width_m, geometry.channel_height_m, operator,
+                      shear=config.fluid.apply_wall_shear)
     case = InVitroCase(config, geometry, mesh, solid, wall, make_fluid(config.fluid),
                        {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling))
     case.prepare()

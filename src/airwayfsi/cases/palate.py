@@ -26,13 +26,14 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from .._types import FloatArray
 from ..config import Config
 from ..coupling import CoupledSolution, CurvedWall, SweepResult
+from ..coupling.exact_wall import ExactFEWall, PolylineWall
 from ..errors import ConfigError, GeometryError
 from ..geometry.channel import check_no_crossing, curved_channel, place_opposite_wall
 from ..geometry.contour import LabelledContour, contour_from_mask, smooth_and_resample
@@ -110,7 +111,10 @@ class PalateCase(Case):
     """The soft-palate case (see the module docstring)."""
 
     geometry: PalateGeometry
-    wall: CurvedWall
+    wall: CurvedWall | ExactFEWall
+    #: The first-order wall on the same stations: the channel at rest (gap directions,
+    #: closest points) for the report.
+    first_order: CurvedWall | None = None
 
     def thickness(self) -> tuple[FloatArray, FloatArray]:
         """The velum's contour vertices and its local thickness there (m)."""
@@ -121,12 +125,14 @@ class PalateCase(Case):
         """Summary entries: the geometry, the small-deformation check and its warnings."""
         g = self.geometry
         w = self.wall
+        rest = self.first_order.curved if self.first_order is not None else None
         i = int(np.argmin(w.h_rest_m))
         return {
             "palate": {
                 "source": g.source,
                 "gap_rest_m": float(np.min(w.h_rest_m)),
-                "constriction_wall_point_m": [float(v) for v in w.curved.wall_points_m[:, i]],
+                "constriction_wall_point_m": (None if rest is None else
+                                              [float(v) for v in rest.wall_points_m[:, i]]),
                 "channel_length_m": float(w.x_m[-1]),
                 "inlet_height_m": w.inlet_height_m,
                 "width_m": w.width_m,
@@ -143,7 +149,10 @@ class PalateCase(Case):
         pts, dx, dy, labels = boundary_loop(self.solid)
         u = state.displacement
         w = self.wall
-        ch = w.curved
+        if isinstance(w, ExactFEWall):
+            wall_pts, pharynx_pts = w.interface(solution.state_m)
+        else:
+            wall_pts, pharynx_pts = w.curved.wall_points_m, w.curved.opposite_points_m
         return ExtraFiles(
             tables={
                 "contour.csv": {
@@ -151,9 +160,9 @@ class PalateCase(Case):
                     "x_deformed_m": pts[0] + u[dx], "y_deformed_m": pts[1] + u[dy],
                     "boundary": labels},
                 "channel.csv": {
-                    "s_m": w.x_m, "x_wall_m": ch.wall_points_m[0],
-                    "y_wall_m": ch.wall_points_m[1], "x_pharynx_m": ch.opposite_points_m[0],
-                    "y_pharynx_m": ch.opposite_points_m[1], "h_rest_m": w.h_rest_m,
+                    "s_m": solution.x_m, "x_wall_m": wall_pts[0], "y_wall_m": wall_pts[1],
+                    "x_pharynx_m": pharynx_pts[0], "y_pharynx_m": pharynx_pts[1],
+                    "h_rest_m": solution.h_rest_m,
                     "h_m": solution.gap_m, "d_m": solution.displacement_m,
                     "p_Pa": solution.fluid.pressure_Pa,
                     "p_rigid_Pa": solution.rigid.pressure_Pa}},
@@ -208,12 +217,35 @@ def build_palate(config: Config) -> PalateCase:
     p_ref = (config.fluid.outlet_pressure_Pa if pc.reference_pressure_Pa is None
              else pc.reference_pressure_Pa)
     others = [b for b in (mesh.boundaries or {}) if b == "other"]
+    operator: Literal["auto", "direct"] = (
+        "direct" if config.coupling.operator == "direct" else "auto")
+    # the first-order wall's checks of the channel (the gap runs through air, the centreline
+    # does not fold) and its rest stations
     try:
-        wall = CurvedWall(solid, "airway", pharynx, geom.upstream_point_m, pc.width_m,
-                          pc.inlet_height_m, p_ref, others, geom.contour.points_m,
-                          "direct" if config.coupling.operator == "direct" else "auto")
+        curved = CurvedWall(solid, "airway", pharynx, geom.upstream_point_m, pc.width_m,
+                            pc.inlet_height_m, p_ref, others, geom.contour.points_m, operator)
     except ValueError as err:
         raise GeometryError(f"palate: {err}") from None
+    wall: CurvedWall | ExactFEWall = curved
+    if config.wall.geometry == "exact":
+        wall = ExactFEWall(solid, "airway", geom.upstream_point_m, PolylineWall(pharynx),
+                           pc.width_m, pc.inlet_height_m, None, p_ref, others, operator)
+        if pc.place_pharynx:  # the continuous surface, not its nodes, is gap_m away
+            zero = np.zeros(wall.state_size)
+            for _ in range(5):
+                h_c = wall.constriction(zero)[1]
+                if abs(h_c - pc.gap_m) <= 1e-12 * pc.gap_m:
+                    break
+                pts, q = wall.interface(zero)
+                i = int(np.argmin(wall.h_rest_m))
+                e = (q[:, i] - pts[:, i]) / np.hypot(*(q[:, i] - pts[:, i]))
+                pharynx = pharynx + (pc.gap_m - h_c) * e[:, None]
+                geom = PalateGeometry(geom.contour, geom.raw_contour, pharynx,
+                                      geom.translation_m + (pc.gap_m - h_c) * e,
+                                      geom.upstream_point_m, geom.channel, geom.width_m,
+                                      geom.source, geom.notes)
+                wall = ExactFEWall(solid, "airway", geom.upstream_point_m, PolylineWall(pharynx),
+                                   pc.width_m, pc.inlet_height_m, None, p_ref, others, operator)
     h_c = float(np.min(wall.h_rest_m))
     c = config.fluid.separation_coefficient if config.fluid.model == "bernoulli" else 1.0
     if pc.inlet_height_m is not None and pc.inlet_height_m <= c * h_c:
@@ -223,6 +255,7 @@ def build_palate(config: Config) -> PalateCase:
             + ": the upstream channel must be wider than the jet it feeds")
     t2 = time.perf_counter()
     case = PalateCase(config, geom, mesh, solid, wall, make_fluid(config.fluid),
-                      {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling))
+                      {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling),
+                      first_order=curved)
     case.prepare()
     return case

@@ -247,6 +247,34 @@ def finite_difference_jacobian(
     return jac
 
 
+def finite_difference_streamwise_jacobian(
+    model: FluidModel, channel: Channel, pressure_drop_Pa: float,
+    outlet_pressure_Pa: float = 0.0, relative_step: float = 1e-6,
+) -> FloatArray:
+    """``∂p_i/∂x_j`` (Pa/m) at fixed gaps, by central differences: the pressure's dependence on
+    where the stations are, for walls whose stations move (one pair of solves per station;
+    the step is ``relative_step`` of the shorter neighbouring interval, so the stations stay
+    ordered)."""
+    x = channel.x_m
+    n = x.size
+    gaps = np.diff(x)
+    near = np.minimum(np.concatenate([[gaps[0]], gaps]), np.concatenate([gaps, [gaps[-1]]]))
+    jac = np.empty((n, n))
+    for j in range(n):
+        dx = relative_step * near[j]
+        xp, xm = x.copy(), x.copy()
+        xp[j] += dx
+        xm[j] -= dx
+        pp = model.solve(Channel(xp, channel.h_m, channel.width_m, channel.inlet_height_m,
+                                 channel.lower_wall_m), pressure_drop_Pa,
+                         outlet_pressure_Pa).pressure_Pa
+        pm = model.solve(Channel(xm, channel.h_m, channel.width_m, channel.inlet_height_m,
+                                 channel.lower_wall_m), pressure_drop_Pa,
+                         outlet_pressure_Pa).pressure_Pa
+        jac[:, j] = (pp - pm) / (2 * dx)
+    return jac
+
+
 def exact_pressure_jacobian(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
                             outlet_pressure_Pa: float = 0.0) -> Jacobian:
     """The model's Jacobian when it is exact, else central differences (for the callers that

@@ -40,7 +40,7 @@ def max_principal_strain(solid: Solid, displacement: FloatArray) -> float:
 def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_points_m: FloatArray,
                             thickness_m: FloatArray, gap_m: float, max_ratio: float,
                             max_gap_ratio: float, max_strain: float,
-                            advice: str = "") -> dict[str, Any]:
+                            advice: str = "", first_order_gap: bool = True) -> dict[str, Any]:
     """How far a solution is from small deformations, with a warning per threshold exceeded.
 
     Parameters
@@ -63,6 +63,10 @@ def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_po
         (-): ``validity.max_displacement_over_thickness``, ``..._over_gap``, ``max_strain``.
     advice : str
         Appended to each warning (what to use instead).
+    first_order_gap : bool
+        Whether the coupling uses the first-order gap ``d = u_y − y'u_x`` (a linearised wall):
+        only then is ``|u| / hc`` above ``max_gap_ratio`` a warning. An exact-geometry wall
+        reads the gap off the displaced surface, so the ratio is reported but not warned on.
 
     Returns
     -------
@@ -96,7 +100,7 @@ def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_po
             f"thickness ({thickness_there * 1e3:.3g} mm) at ({where[0] * 1e3:.4g}, "
             f"{where[1] * 1e3:.4g}) mm, above the threshold {max_ratio:g} "
             f"(validity.max_displacement_over_thickness){tail}")
-    if gap_ratio > max_gap_ratio:
+    if first_order_gap and gap_ratio > max_gap_ratio:
         warnings.append(
             f"small-deformation assumption: the wall moves by {umax * 1e3:.3g} mm, "
             f"{gap_ratio:.3g} of the gap at rest ({gap_m * 1e3:.3g} mm), above the threshold "
@@ -116,5 +120,6 @@ def small_deformation_check(solid: Solid, displacement: FloatArray, thickness_po
         "threshold_displacement_over_thickness": max_ratio,
         "threshold_displacement_over_gap": max_gap_ratio,
         "threshold_strain": max_strain,
+        "gap_check_applies": first_order_gap,
         "warnings": warnings,
     }

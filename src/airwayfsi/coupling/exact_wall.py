@@ -1,0 +1,469 @@
+r"""A linear finite-element wall whose fluid sees the deformed surface, loaded where it is.
+
+The first-order walls measure the gap at fixed stations with ``d = u_y − y′u_x`` and load the
+surface where it was. This wall does neither:
+
+* **state**: the displacement ``z = (u_x, u_y)`` of the wetted boundary's nodes (a
+  :class:`~airwayfsi.solid.BoundaryChain`: vertices and P2 mid-edge nodes, from upstream);
+* **geometry**: the deformed surface is the P2 curve through the moved nodes, ``P(t) =
+  Σ_a (X_a + u_a) φ_a(t)`` on each boundary edge (``φ`` the quadratic shape functions on
+  ``t ∈ [0, 1]``, nodes at 0, ½, 1). The fluid's stations are the moved nodes inside the
+  fluid range; the gap is the distance from each to the rigid opposite wall (:class:`FlatWall`:
+  ``h = H − y``; :class:`PolylineWall`: the closest point) and the streamwise coordinate ``s``
+  their ``x`` (flat) or the arclength of the centreline through the gap midpoints (curved);
+* **constriction**: the minimum of the gap over the continuous deformed surface (the vertex of
+  the quadratic ``y(t)`` of each edge for a flat wall; a bounded search on each edge otherwise),
+  so the constriction height does not jump as the surface moves across nodes;
+* **follower load**: the wall pressure, piecewise linear along the chain between the stations
+  (constant beyond them), acts on the deformed surface: the traction ``−p n`` with ``n ds``
+  the rotated tangent ``R P′(t) dt`` gives the nodal forces
+
+  .. math::  F_c = -\int_0^1 p(t)\, φ_c(t)\, R\,P'(t)\, dt = G(z)\, p ,
+
+  (3-point Gauss on each half edge, exact: the integrand is a quartic);
+* **response**: ``z̃ = C F + z_ref`` with the dense compliance ``C = S K⁻¹ Sᵀ`` from the chain's
+  nodal forces to its nodal displacements (one factorised solve per chain dof, cached), and
+  ``z_ref`` the response to ``p_ref`` on the other faces (at rest);
+* **Jacobian** (Newton, continuation): ``∂z̃/∂z = C (G E (P_h H_z + P_s S_z) + K_g)``, with
+  ``E`` the extension of the station pressures to the chain, ``P_h = ∂p/∂h`` the fluid's,
+  ``H_z = ∂h/∂z`` (``−e_i`` at each station, ``e`` the unit gap direction), ``P_s = ∂p/∂s``
+  and ``S_z = ∂s/∂z`` (the stations' streamwise positions move with the wall) and
+  ``K_g = ∂(G p)/∂z`` at fixed ``p`` (the load's geometric stiffness). ``P_s`` costs a pair
+  of fluid solves per station (central differences), so only the exact Jacobian (the
+  continuation's) has it; Newton's omits it (zero for inviscid Bernoulli, whose pressure
+  depends on the local area only; with RNS/P, Newton's Broyden updates correct it).
+
+Checked in ``tests/test_exact_wall.py``: a rigid translation moves the gap by exactly the
+vertical displacement and leaves it unchanged horizontally; the Jacobian against central
+differences; the force against the closed-form resultant of a uniform pressure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import minimize_scalar
+
+from .._types import FloatArray
+from ..errors import GeometryError
+from ..fluid.base import (
+    Channel,
+    FluidModel,
+    FluidSolution,
+    exact_pressure_jacobian,
+    finite_difference_streamwise_jacobian,
+)
+from ..geometry.polygon import closest_points
+from ..solid import BoundaryChain, LinearSolid, SolidState
+from .walls import LinearFEWall
+
+#: 3-point Gauss–Legendre on [0, 1].
+_GAUSS_T = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
+
+
+def _shape(t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """P2 shape functions on [0, 1] (nodes 0, ½, 1) and their derivatives, shape (3, k)."""
+    phi = np.vstack([(1 - t) * (1 - 2 * t), 4 * t * (1 - t), t * (2 * t - 1)])
+    dphi = np.vstack([4 * t - 3, 4 - 8 * t, 4 * t - 1])
+    return phi, dphi
+
+
+def _hats(t: FloatArray) -> FloatArray:
+    """Piecewise-linear hats on [0, 1] with nodes 0, ½, 1, shape (3, k)."""
+    return np.vstack([np.clip(1 - 2 * t, 0, 1), 1 - np.abs(2 * t - 1), np.clip(2 * t - 1, 0, 1)])
+
+
+# quadrature on the two halves of an edge: points (6,), weights (6,)
+_Q_T = np.concatenate([0.5 * _GAUSS_T, 0.5 + 0.5 * _GAUSS_T])
+_Q_W = np.concatenate([0.5 * _GAUSS_W, 0.5 * _GAUSS_W])
+_PHI, _DPHI = _shape(_Q_T)
+_HAT = _hats(_Q_T)
+
+
+@dataclass(frozen=True)
+class FlatWall:
+    """A rigid flat opposite wall ``y = height_m`` above the wetted surface."""
+
+    height_m: float
+
+    def gap(self, points: FloatArray
+            ) -> tuple[FloatArray, FloatArray, FloatArray, np.ndarray]:
+        """``(h (k,), closest points (2, k), unit directions from the points (2, k), slides
+        (k,))``: ``slides`` is True where the closest point slides along the wall as the
+        point moves (always, for a flat wall)."""
+        h = self.height_m - points[1]
+        q = np.vstack([points[0], np.full(points.shape[1], self.height_m)])
+        e = np.vstack([np.zeros(points.shape[1]), np.ones(points.shape[1])])
+        return h, q, e, np.ones(points.shape[1], dtype=bool)
+
+
+@dataclass(frozen=True)
+class PolylineWall:
+    """A rigid opposite wall given as an open polyline (2, m) in m."""
+
+    points_m: FloatArray
+
+    def gap(self, points: FloatArray
+            ) -> tuple[FloatArray, FloatArray, FloatArray, np.ndarray]:
+        """``(h (k,), closest points (2, k), unit directions from the points (2, k), slides
+        (k,))``: ``slides`` is False where the closest point is a vertex of the polyline
+        (it stays there as the point moves)."""
+        q, h, _, t = closest_points(points, self.points_m)
+        e = (q - points) / np.where(h > 0, h, 1.0)
+        return h, q, e, (t > 0.0) & (t < 1.0)
+
+
+OppositeWall = FlatWall | PolylineWall
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """The deformed interface of one state (cached per state)."""
+
+    points: FloatArray  # (2, n_c) moved chain nodes
+    s: FloatArray  # (n_s,) streamwise coordinate of the stations
+    h: FloatArray  # (n_s,) gaps
+    e: FloatArray  # (2, n_s) unit gap directions
+    q: FloatArray  # (2, n_s) closest points on the opposite wall
+    slides: np.ndarray  # (n_s,) whether each closest point slides along the wall
+
+
+class ExactFEWall(LinearFEWall):
+    """A linear elastic solid whose deformed wetted surface the fluid sees (module docstring).
+
+    Parameters
+    ----------
+    solid : LinearSolid
+        Assembled solid with a P2 displacement basis.
+    boundary : str
+        The wetted boundary (one open curve).
+    upstream_point_m : (float, float)
+        The wetted boundary's end nearer to it is the inlet.
+    opposite : FlatWall or PolylineWall
+        The rigid opposite wall.
+    width_m : float
+        Span width (m).
+    inlet_height_m : float, optional
+        Upstream channel height H0 (m), ``A0 = w·H0``; default the gap at rest at the first
+        station.
+    station_range_m : (float, float), optional
+        Only chain nodes whose rest ``x`` lies in this range are fluid stations (the in-vitro
+        fluid extent); default every node.
+    reference_pressure_Pa : float
+        ``p_ref`` on ``reference_boundaries`` (Pa), applied at rest.
+    reference_boundaries : sequence of str
+        Faces loaded by ``p_ref``.
+    operator : "auto", "compliance" or "direct"
+        As for :class:`~airwayfsi.coupling.walls.FEWall` (``direct``: a sparse solve per call).
+    """
+
+    _key_tag = b"airwayfsi-exact-compliance-v1"
+
+    def __init__(
+        self,
+        solid: LinearSolid,
+        boundary: str,
+        upstream_point_m: Sequence[float] | FloatArray,
+        opposite: OppositeWall,
+        width_m: float,
+        inlet_height_m: float | None = None,
+        station_range_m: tuple[float, float] | None = None,
+        reference_pressure_Pa: float = 0.0,
+        reference_boundaries: Sequence[str] = (),
+        operator: Literal["auto", "compliance", "direct"] = "auto",
+    ) -> None:
+        if operator not in ("auto", "compliance", "direct"):
+            raise ValueError(
+                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
+        self.solid = solid
+        self.boundary = boundary
+        self.chain = BoundaryChain(solid, boundary, upstream_point_m)
+        self.opposite = opposite
+        self.width_m = float(width_m)
+        x = self.chain.points_m
+        keep = (np.ones(x.shape[1], dtype=bool) if station_range_m is None else
+                (x[0] >= station_range_m[0]) & (x[0] <= station_range_m[1]))
+        self.stations = np.flatnonzero(keep)
+        if self.stations.size < 3 or np.any(np.diff(self.stations) != 1):
+            raise GeometryError(f"the fluid stations on {boundary!r} must be ≥ 3 consecutive "
+                                "nodes of the wetted boundary")
+        n_c = x.shape[1]
+        self.n_nodes = n_c
+        # pressure at every chain node: the station values, constant beyond the first/last
+        idx = np.clip(np.arange(n_c), self.stations[0], self.stations[-1]) - self.stations[0]
+        self.extension = sp.csr_matrix((np.ones(n_c), (np.arange(n_c), idx)),
+                                       shape=(n_c, self.stations.size))
+        dofs = np.concatenate([self.chain.dofs_x, self.chain.dofs_y])
+        self.sampling = sp.csr_matrix((np.ones(2 * n_c), (np.arange(2 * n_c), dofs)),
+                                      shape=(2 * n_c, solid.ndofs_u))
+        self.load_operator = sp.csc_matrix(
+            (np.ones(2 * n_c), (dofs, np.arange(2 * n_c))), shape=(solid.ndofs, 2 * n_c))
+        self.reference_pressure_Pa = float(reference_pressure_Pa)
+        self.reference_load = np.zeros(solid.ndofs)
+        for name in reference_boundaries:
+            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+        # orientation: the outward normal R P' points across the gap
+        mid = self.stations[self.stations.size // 2] // 2 * 2
+        k = min(mid // 2, self.chain.facets.size - 1)
+        p3 = x[:, 2 * k:2 * k + 3]
+        tangent = p3 @ _shape(np.array([0.5]))[1][:, 0]
+        e = opposite.gap(p3[:, 1:2])[2]
+        self._sign = 1.0 if tangent[1] * e[0, 0] - tangent[0] * e[1, 0] > 0 else -1.0
+        self._cache: tuple[bytes, _Geometry] | None = None
+        rest = self._geometry(np.zeros(2 * n_c))
+        if np.any(rest.h <= 0):
+            raise GeometryError(f"the opposite wall touches or crosses {boundary!r} at rest")
+        if np.any(np.diff(rest.s) <= 0):
+            raise GeometryError("the fluid stations must advance downstream at rest")
+        self.h_rest_stations = rest.h
+        self.inlet_height_m = float(rest.h[0] if inlet_height_m is None else inlet_height_m)
+        self.x_m = rest.s
+        self.h_rest_m = rest.h
+        self.operator = operator
+        self.solves = 0
+        self._compliance: FloatArray | None = None
+        self._z_ref: FloatArray | None = None
+        if operator == "compliance":
+            self._compliance = self.compliance_matrix()
+
+    # ------------------------------------------------------------------ operators
+
+    @property
+    def compliance_shape(self) -> tuple[int, int]:
+        """``(2 n_c, 2 n_c)``: chain nodal forces → chain nodal displacements."""
+        return (2 * self.n_nodes, 2 * self.n_nodes)
+
+    @property
+    def state_size(self) -> int:
+        """``2 n_c``: ``u_x`` then ``u_y`` of the chain's nodes."""
+        return 2 * self.n_nodes
+
+    def _offset(self) -> FloatArray:
+        """``z_ref`` (m): the chain's displacement under ``p_ref`` on the reference faces."""
+        if self._z_ref is None:
+            if self.reference_pressure_Pa != 0.0 and np.any(self.reference_load):
+                self._z_ref = np.asarray(self.sampling @ self.solid.solve(
+                    self.reference_pressure_Pa * self.reference_load).displacement)
+                self.solves += 1
+            else:
+                self._z_ref = np.zeros(2 * self.n_nodes)
+        return self._z_ref
+
+    # ------------------------------------------------------------------ geometry
+
+    def _points(self, state: FloatArray) -> FloatArray:
+        n = self.n_nodes
+        return np.asarray(self.chain.points_m + np.vstack([state[:n], state[n:]]))
+
+    def _geometry(self, state: FloatArray) -> _Geometry:
+        key = np.asarray(state, dtype=float).tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        pts = self._points(state)
+        ps = pts[:, self.stations]
+        h, q, e, slides = self.opposite.gap(ps)
+        if isinstance(self.opposite, FlatWall):
+            s = ps[0].copy()
+        else:
+            m = 0.5 * (ps + q)
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(m, axis=1)))])
+        geo = _Geometry(pts, s, h, e, q, slides)
+        self._cache = (key, geo)
+        return geo
+
+    def interface(self, state: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The moved stations (2, n_s) and their closest points on the opposite wall (m)."""
+        g = self._geometry(state)
+        return g.points[:, self.stations], g.q
+
+    def channel(self, state: FloatArray) -> Channel:
+        """The gap from the moved stations to the opposite wall (may be ≤ 0: closure)."""
+        g = self._geometry(state)
+        return Channel.unchecked(g.s, g.h, self.width_m, self.inlet_height_m)
+
+    def gap_reduction(self, state: FloatArray) -> FloatArray:
+        """``h_rest − h`` (m) at the stations (material points)."""
+        return np.asarray(self.h_rest_stations - self._geometry(state).h)
+
+    def rest_gap(self, state: FloatArray) -> FloatArray:
+        """The gap at rest (m) of the stations' material points."""
+        return self.h_rest_stations
+
+    def constriction(self, state: FloatArray) -> tuple[float, float]:
+        """The narrowest gap of the continuous deformed P2 surface over the fluid range and its
+        streamwise position (m)."""
+        pts = self._points(state)
+        geo = self._geometry(state)
+        first, last = int(self.stations[0]), int(self.stations[-1])
+        i_min = int(self.stations[int(np.argmin(geo.h))])
+        # the continuous minimum lies on an edge next to the narrowest station
+        k_lo = max(first // 2, i_min // 2 - 2)
+        k_hi = min((last - 1) // 2, i_min // 2 + 2)
+        best = (float(geo.s[int(np.argmin(geo.h))]), float(np.min(geo.h)))
+        best_t = None
+        for k in range(k_lo, k_hi + 1):
+            p3 = pts[:, 2 * k:2 * k + 3]
+            if isinstance(self.opposite, FlatWall):
+                y0, ym, y1 = p3[1]
+                a = 2 * y0 - 4 * ym + 2 * y1  # y(t) = y0 + b t + a t²
+                b = -3 * y0 + 4 * ym - y1
+                if a >= 0:
+                    continue
+                t = -b / (2 * a)
+                if not 0.0 < t < 1.0:
+                    continue
+                y = y0 + b * t + a * t * t
+                h = self.opposite.height_m - y
+            else:
+                def gap(tt: float, p3: FloatArray = p3) -> float:
+                    pt = p3 @ _shape(np.array([tt]))[0]
+                    return float(self.opposite.gap(pt)[0][0])
+
+                r = minimize_scalar(gap, bounds=(0.0, 1.0), method="bounded",
+                                    options={"xatol": 1e-10})
+                t, h = float(r.x), float(r.fun)
+            if h < best[1]:
+                best = (0.0, float(h))
+                best_t = (k, t)
+        if best_t is None:
+            return best
+        k, t = best_t
+        pt = (pts[:, 2 * k:2 * k + 3] @ _shape(np.array([t]))[0])[:, 0]
+        # streamwise position: interpolated between the stations around the point
+        j = int(np.clip(np.searchsorted(self.stations, 2 * k + 2 * t), 1,
+                        self.stations.size - 1))
+        a_pt, b_pt = pts[:, self.stations[j - 1]], pts[:, self.stations[j]]
+        seg = b_pt - a_pt
+        frac = float(np.clip(np.dot(pt - a_pt, seg) / max(float(seg @ seg), 1e-300), 0, 1))
+        return float(geo.s[j - 1] + frac * (geo.s[j] - geo.s[j - 1])), best[1]
+
+    # ------------------------------------------------------------------ load and response
+
+    def _load_matrix(self, state: FloatArray) -> sp.csr_matrix:
+        """``G(z)`` (2 n_c, n_c): nodal forces of a pressure given at every chain node."""
+        pts = self._points(state)
+        nf = self.chain.facets.size
+        k = np.arange(nf)
+        nodes = np.vstack([2 * k, 2 * k + 1, 2 * k + 2])  # (3, nf)
+        # tangent at the quadrature points: (2, nf, 6)
+        p3 = pts[:, nodes]  # (2, 3, nf)
+        tan = np.einsum("anf,nq->afq", p3, _DPHI)
+        rot = self._sign * np.stack([tan[1], -tan[0]])  # R P'
+        # G[(c, α), d] = −Σ_q w φ_c ψ_d (R P')_α
+        vals = -np.einsum("q,cq,dq,afq->afcd", _Q_W, _PHI, _HAT, rot)  # (2, nf, 3, 3)
+        n = self.n_nodes
+        rows = np.empty((2, nf, 3, 3), dtype=np.int64)
+        cols = np.empty((2, nf, 3, 3), dtype=np.int64)
+        for a in range(2):
+            rows[a] = a * n + nodes.T[:, :, None]
+            cols[a] = nodes.T[:, None, :]
+        return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(2 * n, n))
+
+    def forces(self, pressure_Pa: FloatArray, state: FloatArray) -> FloatArray:
+        """Nodal forces (N/m per unit depth) on the chain, ``(F_x, F_y)``, shape (2 n_c,), of
+        the station pressures (Pa) acting on the surface of ``state``."""
+        return np.asarray(self._load_matrix(state) @ (self.extension @ pressure_Pa))
+
+    def response(self, fluid: FluidSolution, state: FloatArray) -> FloatArray:
+        """``z̃ = C F + z_ref`` (or a sparse solve with ``operator = "direct"``)."""
+        f = self.forces(fluid.pressure_Pa, state)
+        if self._compliance is not None:
+            return np.asarray(self._compliance @ f + self._offset())
+        return np.asarray(self.sampling @ self._solve(f).displacement)
+
+    def _solve(self, forces: FloatArray) -> SolidState:
+        self.solves += 1
+        return self.solid.solve(self.load_operator @ forces
+                                + self.reference_pressure_Pa * self.reference_load)
+
+    def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:
+        """The solid state under the follower load of a coupled state."""
+        return self._solve(self.forces(fluid.pressure_Pa, state))
+
+    def compliance_matrix(self) -> FloatArray:
+        """Dense ``C`` (m per N/m), (2 n_c, 2 n_c): one factorised solve per chain dof."""
+        u = self.solid.solve_many(self.load_operator.toarray())
+        self.solves += 2 * self.n_nodes
+        return np.asarray(self.sampling @ u)
+
+    # ------------------------------------------------------------------ Jacobian
+
+    def _geometric_stiffness(self, p_nodes: FloatArray, state: FloatArray) -> sp.csr_matrix:
+        """``K_g = ∂(G(z) p)/∂z`` at fixed nodal pressures (2 n_c, 2 n_c)."""
+        nf = self.chain.facets.size
+        k = np.arange(nf)
+        nodes = np.vstack([2 * k, 2 * k + 1, 2 * k + 2])
+        pq = np.einsum("dq,df->fq", _HAT, p_nodes[nodes])  # p at the quadrature points
+        # F_(c,α) = −Σ w p φ_c (R P')_α, P' = Σ_b P_b φ_b' → ∂/∂P_(b,β) = −Σ w p φ_c φ_b' R_αβ
+        base = -self._sign * np.einsum("q,fq,cq,bq->fcb", _Q_W, pq, _PHI, _DPHI)  # (nf, 3, 3)
+        n = self.n_nodes
+        rows, cols, vals = [], [], []
+        # R = [[0, 1], [−1, 0]]: F_x gets +∂P_y, F_y gets −∂P_x
+        for alpha, beta, sgn in ((0, 1, 1.0), (1, 0, -1.0)):
+            rows.append((alpha * n + nodes.T[:, :, None] + 0 * nodes.T[:, None, :]).ravel())
+            cols.append((beta * n + nodes.T[:, None, :] + 0 * nodes.T[:, :, None]).ravel())
+            vals.append(sgn * base.ravel())
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(2 * n, 2 * n))
+
+    def _streamwise_jacobian(self, geo: _Geometry) -> FloatArray:
+        """``S_z = ∂s/∂z`` (n_s, 2 n_c): how the stations' streamwise coordinates move.
+
+        Flat wall: ``s_i = x_i``. Closest-point wall: ``s_i = Σ_{k<i} |m_{k+1} − m_k|`` with the
+        gap midpoints ``m = (P + q)/2``; the closest point slides along the wall by the
+        tangential part of ``δP``, so ``δm = (I − ½ e eᵀ) δP``, or stays at a vertex of the
+        wall, ``δm = ½ δP``."""
+        n, ns = self.n_nodes, self.stations.size
+        out = np.zeros((ns, 2 * n))
+        if isinstance(self.opposite, FlatWall):
+            out[np.arange(ns), self.stations] = 1.0
+            return out
+        m = 0.5 * (geo.points[:, self.stations] + geo.q)
+        chord = np.diff(m, axis=1)
+        c_hat = chord / np.hypot(*chord)  # (2, ns−1)
+        # dm_i/dP_i = I − ½ e_i e_iᵀ, (ns, 2, 2)
+        mz = np.eye(2)[None] - 0.5 * np.einsum("ai,bi->iab", geo.e, geo.e)
+        mz[~geo.slides] = 0.5 * np.eye(2)
+        # row k of D: ĉ_kᵀ (M_{k+1} δP_{k+1} − M_k δP_k)
+        d = np.zeros((ns - 1, 2 * n))
+        k = np.arange(ns - 1)
+        for beta in range(2):
+            w_next = np.einsum("ak,ka->k", c_hat, mz[1:, :, beta])
+            w_this = np.einsum("ak,ka->k", c_hat, mz[:-1, :, beta])
+            d[k, beta * n + self.stations[1:]] += w_next
+            d[k, beta * n + self.stations[:-1]] -= w_this
+        out[1:] = np.cumsum(d, axis=0)
+        return out
+
+    def response_jacobian(self, fluid: FluidModel, state: FloatArray, pressure_drop_Pa: float,
+                          outlet_pressure_Pa: float, exact: bool = False) -> FloatArray | None:
+        """``∂z̃/∂z = C (G E P_h H_z + K_g)`` (module docstring), or None without ``C``."""
+        if self._compliance is None:
+            return None
+        ch = self.channel(state)
+        geo = self._geometry(state)
+        p_h = (exact_pressure_jacobian(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa) if exact
+               else fluid.pressure_jacobian(ch, pressure_drop_Pa, outlet_pressure_Pa))
+        p = fluid.solve(ch, pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        n, ns = self.n_nodes, self.stations.size
+        # H_z: ∂h_i/∂P_(station i) = −e_i
+        rows = np.concatenate([np.arange(ns), np.arange(ns)])
+        cols = np.concatenate([self.stations, n + self.stations])
+        h_z = sp.csr_matrix((np.concatenate([-geo.e[0], -geo.e[1]]), (rows, cols)),
+                            shape=(ns, 2 * n))
+        g = self._load_matrix(state) @ self.extension
+        dp_dz = (sp.csr_matrix(p_h) @ h_z).toarray() if sp.issparse(p_h) \
+            else np.asarray(p_h) @ h_z.toarray()
+        if exact:
+            p_s = finite_difference_streamwise_jacobian(fluid, ch, pressure_drop_Pa,
+                                                        outlet_pressure_Pa)
+            dp_dz = dp_dz + p_s @ self._streamwise_jacobian(geo)
+        fluid_part = g @ dp_dz
+        k_g = self._geometric_stiffness(np.asarray(self.extension @ p), state)
+        total = np.asarray(fluid_part) + k_g.toarray()
+        return np.asarray(self._compliance @ total)

@@ -17,7 +17,10 @@
         ├── FluidSolveError
         │   ├── RNSPConvergenceError, RNSPBracketError          (fluid.rnsp)
         │   └── NavierStokesConvergenceError, NavierStokesBracketError (fluid.navier_stokes)
-        └── ContinuationError
+        ├── ContinuationError
+        └── SolidSolveError                     a nonlinear solid without equilibrium
+            ├── LoadStepError                   (solid.hyperelastic)
+            └── InvertedElementError
 
 A sweep or a study in which some points failed, the rest being written, exits with 4
 (:data:`PARTIAL_EXIT_CODE`); one in which none converged, with 3.
@@ -80,6 +83,63 @@ class FluidSolveError(SolveError):
 
 class ContinuationError(SolveError):
     """A continuation corrector that did not converge."""
+
+
+class SolidSolveError(SolveError):
+    """A nonlinear solid that did not reach equilibrium (never an unconverged state)."""
+
+
+class LoadStepError(SolidSolveError):
+    """Load stepping of a nonlinear solid failed: a step that did not converge after the
+    allowed halvings.
+
+    Attributes
+    ----------
+    load_fraction : float
+        The load fraction the failed step started from (0 = start, 1 = full load).
+    step_size : float
+        The last (smallest) load-fraction increment tried.
+    step : int
+        The index (from 1) of the step that failed.
+    iterations : int
+        Newton iterations of the last attempt.
+    residual : float
+        Its last relative residual.
+    """
+
+    def __init__(self, message: str, load_fraction: float, step_size: float, step: int,
+                 iterations: int, residual: float) -> None:
+        super().__init__(message)
+        self.load_fraction = load_fraction
+        self.step_size = step_size
+        self.step = step
+        self.iterations = iterations
+        self.residual = residual
+
+
+class InvertedElementError(SolidSolveError):
+    """An element of a nonlinear solid turned inside out (``det F <= 0`` at a quadrature point)
+    and no step avoided it.
+
+    Attributes
+    ----------
+    element : int
+        Index of the element (in ``mesh.t``).
+    centroid_m : tuple of float
+        Its centroid ``(x, y)`` in the reference configuration (m).
+    det_F : float
+        The smallest ``det F`` found in it.
+    load_fraction : float or None
+        The load fraction being reached, when raised during load stepping.
+    """
+
+    def __init__(self, message: str, element: int, centroid_m: tuple[float, float],
+                 det_F: float, load_fraction: float | None = None) -> None:
+        super().__init__(message)
+        self.element = element
+        self.centroid_m = centroid_m
+        self.det_F = det_F
+        self.load_fraction = load_fraction
 
 
 class CouplingError(SolveError):

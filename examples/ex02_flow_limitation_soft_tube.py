@@ -4,7 +4,7 @@ The latex cylinder's effective stiffness is uncertain (published effective modul
 water-filled latex tubes are tens of kPa). With E = 5 kPa the narrowing grows to 32 % at
 600 Pa, and the deformable-wall flow rate stops growing: judged as physiologists do, by the
 slope of φ against Δp normalised by the rigid wall's, flow limitation sets in (slope < 0.5) at
-314 Pa, reaches its plateau (slope < 0.1) at 567 Pa, and φ peaks at 650 Pa and falls beyond.
+312 Pa, reaches its plateau (slope < 0.1) at 561 Pa, and φ peaks at 650 Pa and falls beyond.
 
 The model here is the paper's: linear elasticity and the first-order gap ``d = u_y − y′u_x``.
 At this softness the wall moves by a sizeable fraction of the gap, outside the range of both

@@ -30,16 +30,16 @@ def test_ex01_invitro_table1() -> None:
 def test_ex02_flow_limitation_soft_tube() -> None:
     mod = load("ex02_flow_limitation_soft_tube")
     assert all(p.converged for p in mod.curve.points)
-    # the flow rate peaks inside the range (measured 0.6255 L/s at 650 Pa) and then falls
+    # the flow rate peaks inside the range (measured 0.6228 L/s at 650 Pa) and then falls
     assert mod.limitation["interior"] is True
     assert mod.limitation["pressure_drop_at_max_flow_Pa"] == pytest.approx(650.0, abs=60.0)
     lim = mod.limitation
     assert lim["verdict"] == "flow-limited (hypopnea)"
-    assert lim["onset_Pa"] == pytest.approx(314.0, abs=2.0)
-    assert lim["plateau_Pa"] == pytest.approx(567.0, abs=2.0)
+    assert lim["onset_Pa"] == pytest.approx(312.0, abs=2.0)
+    assert lim["plateau_Pa"] == pytest.approx(561.0, abs=2.0)
     at_600 = list(mod.curve.column("pressure_drop_Pa")).index(600.0)
     narrowing = 1 - mod.curve.column("constriction_height_ratio")[at_600]
-    assert narrowing == pytest.approx(0.32, abs=0.005)  # the docstring's 32 % (0.316 measured)
+    assert narrowing == pytest.approx(0.32, abs=0.005)  # the docstring's 32 % (0.319 measured)
 
 
 @pytest.mark.slow

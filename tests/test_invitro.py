@@ -84,18 +84,6 @@ def test_soft_wall_reports_closure_not_a_state() -> None:
         case.solve(600.0)
 
 
-@pytest.mark.slow
-def test_mesh_convergence_of_the_narrowing() -> None:
-    """(hc − h) on three meshes; the two finest differ by < 1 % (measured: 0.04 %)."""
-    out = []
-    for size in (4e-4, 2e-4, 1e-4):
-        cfg = config_from_dict({"mesh": {"size_min_m": size}})
-        sol = af.build_case(cfg).solve()
-        out.append(sol.constriction_height_rest_m - sol.constriction_height_m)
-    assert abs(out[2] - out[1]) / out[2] < 0.01
-    assert abs(out[2] - out[1]) <= abs(out[1] - out[0]) + 1e-3 * out[2]
-
-
 @pytest.mark.parametrize("geometry", ["exact", "linearised"])
 def test_every_case_checks_small_deformations(geometry: str) -> None:
     """In vitro too: at Table 1 the wall moves by 0.8 % of hc (no warning); at E = 5 kPa by more

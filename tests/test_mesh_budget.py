@@ -25,6 +25,17 @@ def test_estimate_is_close_to_gmsh_in_vitro(size_min: float, size_max: float) ->
     assert 0.95 < n / est < 1.15  # measured 1.05-1.10
 
 
+@pytest.mark.parametrize(("corner_size", "grading"), [(2e-5, 0.4), (5e-6, 0.4), (2e-5, 0.1)])
+def test_estimate_counts_the_corner_grading(corner_size: float, grading: float) -> None:
+    g = InVitroGeometry()
+    corners = [(-g.radius_m, g.radius_m), (g.radius_m, g.radius_m)]
+    n = mesh_invitro(g, 2e-4, 1.5e-3, 3e-3, corner_size, grading).nelements
+    est = estimate_triangles(disk(g), 2e-4, 1.5e-3, (0.0, 2 * g.radius_m), 3e-3,
+                             corner_points_m=corners, corner_size_m=corner_size,
+                             corner_grading=grading)
+    assert 0.9 < n / est < 1.15  # measured 0.93-1.10 (a slow grading leaves the disk: over)
+
+
 def test_estimate_is_close_to_gmsh_on_the_velum() -> None:
     contour = smooth_and_resample(default_velum(), 2e-4)
     for refine in ((0.019, -0.011), (0.02, -0.02)):  # the constriction, and near the tip

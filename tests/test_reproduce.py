@@ -118,7 +118,8 @@ def test_narrowing_is_invariant_under_scaling_every_length() -> None:
     φ ∝ k² (gmsh makes the same mesh, scaled)."""
     k = 2.0
     scaled = {"geometry": {"radius_m": 0.0125 * k, "gap_m": 1.1e-3 * k, "width_m": 0.025 * k},
-              "mesh": {name: v * k for name, v in COARSE["mesh"].items()}}
+              "mesh": {**{name: v * k for name, v in COARSE["mesh"].items()},
+                       "corner_size_m": af.Config().mesh.corner_size_m * k}}
     a = af.build_case(config_from_dict(COARSE)).solve()
     b = af.build_case(config_from_dict(scaled)).solve()
     assert narrowing(b) == pytest.approx(narrowing(a), rel=1e-10)

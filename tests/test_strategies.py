@@ -101,7 +101,7 @@ def test_operator_cache_reuses_rebuilds_and_detects_corruption(tmp_path: Path) -
 
     first = build()
     assert first.cache is not None and first.cache.misses == 1 and first.cache.hits == 0
-    assert first.wall.solves == first.wall.compliance_shape[1]  # built: one solve per column
+    assert first.wall.solves == 0  # built from the Schur complement: no solve per column
     assert first.solid.n_factorizations == 1
 
     second = build()

@@ -131,6 +131,14 @@ class MeshConfig(_Section):
     refine_distance_m: float = Field(3.0e-3, gt=0, le=1.0,
                                      description="Radius around the constriction kept at "
                                      "size_min_m (m).")
+    corner_size_m: float = Field(
+        2.0e-5, ge=0, le=0.1, description="Finest element size (m) of the grading towards the "
+        "points where a clamped boundary meets a loaded one (in vitro: the clamp–wetted "
+        "junctions (±R, R); palate: the ends of the attached run), where u ~ r^½; 0: no "
+        "grading.")
+    corner_grading: float = Field(0.4, ge=0.05, le=1.0,
+                                  description="Growth of the element size with the distance r "
+                                  "from those points, h = max(corner_size_m, grading·r) (-).")
     fluid_extent: float = Field(0.95, gt=0.1, lt=1.0,
                                 description="The fluid grid covers |x| ≤ fluid_extent·R (-).")
     max_elements: int = Field(200_000, ge=100, le=5_000_000,

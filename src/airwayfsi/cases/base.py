@@ -82,7 +82,8 @@ def check_mesh_budget(estimate: float, mesh: MeshConfig) -> None:
     if estimate > mesh.max_elements:
         raise ConfigError(
             f"mesh: size_min_m = {mesh.size_min_m:g} m and size_max_m = {mesh.size_max_m:g} m "
-            f"(refine_distance_m = {mesh.refine_distance_m:g} m) would make about "
+            f"(refine_distance_m = {mesh.refine_distance_m:g} m, corner_size_m = "
+            f"{mesh.corner_size_m:g} m, corner_grading = {mesh.corner_grading:g}) would make about "
             f"{estimate:.3g} triangles, above mesh.max_elements = {mesh.max_elements}; coarsen "
             "the mesh, or raise mesh.max_elements (memory and time grow with it)")
 

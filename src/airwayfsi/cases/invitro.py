@@ -48,11 +48,14 @@ def build_invitro(config: Config) -> InVitroCase:
     m = config.mesh
     th = np.linspace(0.0, 2.0 * np.pi, 181)[:-1]
     disk = np.vstack([g.radius_m * np.cos(th), g.radius_m * (1.0 + np.sin(th))])
+    corners = [(-g.radius_m, g.radius_m), (g.radius_m, g.radius_m)]
     check_mesh_budget(estimate_triangles(disk, m.size_min_m, m.size_max_m,
-                                         (0.0, 2.0 * g.radius_m), m.refine_distance_m), m)
+                                         (0.0, 2.0 * g.radius_m), m.refine_distance_m,
+                                         corner_points_m=corners, corner_size_m=m.corner_size_m,
+                                         corner_grading=m.corner_grading), m)
     t0 = time.perf_counter()
-    mesh = mesh_invitro(geometry, config.mesh.size_min_m, config.mesh.size_max_m,
-                        config.mesh.refine_distance_m)
+    mesh = mesh_invitro(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m,
+                        m.corner_size_m, m.corner_grading)
     t1 = time.perf_counter()
     material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
     solid = LinearElasticSolid(mesh, material, clamped=["clamped"],

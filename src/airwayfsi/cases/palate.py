@@ -130,7 +130,7 @@ class PalateCase(Case):
         return {
             "palate": {
                 "source": g.source,
-                "gap_rest_m": float(np.min(w.h_rest_m)),
+                "gap_rest_m": float(w.constriction(np.zeros(w.state_size))[1]),
                 "constriction_wall_point_m": (None if rest is None else
                                               [float(v) for v in rest.wall_points_m[:, i]]),
                 "channel_length_m": float(w.x_m[-1]),
@@ -198,10 +198,15 @@ def build_palate(config: Config) -> PalateCase:
     refine = (float(geom.channel.wall_points_m[0, i]), float(geom.channel.wall_points_m[1, i]))
     m = config.mesh
     uniform = m.refine_distance_m <= 0 or m.size_min_m == m.size_max_m
+    attached = geom.contour.run_points("attached")  # graded towards its two ends
+    corners = [(float(attached[0, 0]), float(attached[1, 0])),
+               (float(attached[0, -1]), float(attached[1, -1]))]
     check_mesh_budget(estimate_triangles(geom.contour.points_m, m.size_min_m, m.size_max_m,
-                                         None if uniform else refine, m.refine_distance_m), m)
-    mesh = mesh_contour(geom.contour, config.mesh.size_min_m, config.mesh.size_max_m, refine,
-                        config.mesh.refine_distance_m)
+                                         None if uniform else refine, m.refine_distance_m,
+                                         corner_points_m=corners, corner_size_m=m.corner_size_m,
+                                         corner_grading=m.corner_grading), m)
+    mesh = mesh_contour(geom.contour, m.size_min_m, m.size_max_m, refine, m.refine_distance_m,
+                        corners, m.corner_size_m, m.corner_grading)
     t1 = time.perf_counter()
     material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
     solid = LinearElasticSolid(mesh, material, clamped=["attached"],

@@ -22,7 +22,8 @@ surface where it was. This wall does neither:
 
   (3-point Gauss on each half edge, exact: the integrand is a quartic);
 * **response**: ``z̃ = C F + z_ref`` with the dense compliance ``C = S K⁻¹ Sᵀ`` from the chain's
-  nodal forces to its nodal displacements (one factorised solve per chain dof, cached), and
+  nodal forces to its nodal displacements (the inverse of the stiffness's Schur complement on
+  the chain's dofs, cached), and
   ``z_ref`` the response to ``p_ref`` on the other faces (at rest);
 * **Jacobian** (Newton, continuation): ``∂z̃/∂z = C (G E (P_h H_z + P_s S_z) + K_g)``, with
   ``E`` the extension of the station pressures to the chain, ``P_h = ∂p/∂h`` the fluid's,
@@ -386,10 +387,11 @@ class ExactFEWall(LinearFEWall):
         return self._solve(self.forces(fluid.pressure_Pa, state))
 
     def compliance_matrix(self) -> FloatArray:
-        """Dense ``C`` (m per N/m), (2 n_c, 2 n_c): one factorised solve per chain dof."""
-        u = self.solid.solve_many(self.load_operator.toarray())
-        self.solves += 2 * self.n_nodes
-        return np.asarray(self.sampling @ u)
+        """Dense ``C`` (m per N/m), (2 n_c, 2 n_c): the solid's flexibility on the chain's
+        dofs (:meth:`~airwayfsi.solid.LinearSolid.flexibility`: one factorisation with them
+        ordered last, no solve per dof)."""
+        return np.asarray(self.solid.flexibility(
+            np.concatenate([self.chain.dofs_x, self.chain.dofs_y])))
 
     # ------------------------------------------------------------------ Jacobian
 

@@ -236,6 +236,24 @@ class WinklerWall(GapWall):
         return -np.eye(self.x_m.size) / self.stiffness_Pa_m
 
 
+def interface_compliance(solid: LinearSolid, sampling: sp.spmatrix,
+                         load: sp.spmatrix) -> FloatArray:
+    """``S K⁻¹ G`` (dense) for a sampling ``S`` (k, ndofs_u) and a load ``G`` (ndofs, n) that
+    touch only displacement dofs, through the flexibility on the dofs they touch."""
+    s = sp.csc_matrix(sampling)
+    g = sp.csr_matrix(load)
+    for m in (s, g):  # facet assembly stores the zeros of the element's interior nodes
+        m.data[np.abs(m.data) <= 1e-14 * np.max(np.abs(m.data), initial=0.0)] = 0.0
+        m.eliminate_zeros()
+    cols = np.flatnonzero(np.diff(s.indptr))
+    rows = np.flatnonzero(np.diff(g.indptr))
+    if np.any(rows >= solid.ndofs_u):
+        raise ValueError("the load must act on displacement dofs only")
+    gamma = np.union1d(cols, rows)
+    flex = solid.flexibility(gamma)
+    return np.asarray(s[:, gamma] @ (flex @ g[gamma].toarray()))
+
+
 class LinearFEWall(ABC):
     """What linear finite-element walls share: the compliance matrix, its cache key, and the
     full solid state behind the last load. A :class:`Wall`.
@@ -306,10 +324,13 @@ class LinearFEWall(ABC):
         return self._operator_key
 
     def compliance_matrix(self) -> FloatArray:
-        """Dense ``C`` (m/Pa), shape (n, n): ``d = C p``; one factorised solve per column."""
-        u = self.solid.solve_many(self.load_operator.toarray())
-        self.solves += self.x_m.size
-        return np.asarray(self.sampling @ u)
+        """Dense ``C`` (m/Pa), shape (n, n): ``d = C p``.
+
+        ``C = S K⁻¹ G`` with the sampling ``S`` and the load ``G`` both supported on the wetted
+        boundary's dofs ``Γ``, so ``C = S_Γ (K⁻¹)_ΓΓ G_Γ`` from the solid's
+        :meth:`~airwayfsi.solid.LinearSolid.flexibility` (one factorisation, no solve per
+        column)."""
+        return interface_compliance(self.solid, self.sampling, self.load_operator)
 
 
 class FEWall(LinearFEWall, GapWall):
@@ -395,9 +416,8 @@ class FEWall(LinearFEWall, GapWall):
             if shear_Pa is not None and self.shear_operator is not None:
                 if self._shear_compliance is None:
                     assert self.shear_operator is not None
-                    u = self.solid.solve_many(self.shear_operator.toarray())
-                    self.solves += self.x_m.size
-                    self._shear_compliance = np.asarray(self.sampling @ u)
+                    self._shear_compliance = interface_compliance(self.solid, self.sampling,
+                                                                  self.shear_operator)
                 d = d + self._shear_compliance @ shear_Pa
             return np.asarray(d)
         return np.asarray(self.sampling @ self.state(pressure_Pa, shear_Pa).displacement)

@@ -15,7 +15,7 @@ on the true curve, so the P2 geometry is curved.
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
 import numpy as np
@@ -118,15 +118,22 @@ def size_field(distance_m: FloatArray, size_min_m: float, size_max_m: float,
 
 def estimate_triangles(polygon_m: FloatArray, size_min_m: float, size_max_m: float,
                        refine_point_m: tuple[float, float] | None = None,
-                       refine_distance_m: float = 0.0, samples: int = 100) -> float:
+                       refine_distance_m: float = 0.0, samples: int = 100,
+                       corner_points_m: Sequence[tuple[float, float]] = (),
+                       corner_size_m: float = 0.0, corner_grading: float = 0.4) -> float:
     """About how many triangles gmsh makes in a polygon (2, n) for a size field, before meshing.
 
     ``N ≈ ∫ dA / (√3/4 s(x)²)``: the domain's area in units of the equilateral triangle of the
     local size ``s`` (:func:`size_field`, or ``size_min_m`` everywhere without a refinement
     point), by the midpoint rule on a ``samples × samples`` grid over the bounding box, and on
     a second grid as fine over the square of half-side ``4·refine_distance_m`` around the
-    refinement point (so a zone smaller than the first grid's cells still counts). gmsh's
-    counts are 1.0–1.1 times it on the in-vitro and velum meshes (``tests/test_mesh_budget.py``).
+    refinement point (so a zone smaller than the first grid's cells still counts). A grading
+    towards boundary points (:func:`corner_size_field`) adds, per point, the count of a
+    half-disk graded from ``corner_size_m`` to the local size ``s`` at ``r_s = s/grading``:
+    ``π/(2·√3/4) (r₀²/h₀² + 2 ln(r_s/r₀)/g²)`` with ``r₀ = h₀/g`` (the grid, whose cells are
+    coarser than the graded zone, counts it at the size ``s``). gmsh's counts are 0.93–1.15
+    times it on the in-vitro and velum meshes (``tests/test_mesh_budget.py``; below 1 where a
+    slow grading reaches beyond the domain).
     """
     tri = np.sqrt(3.0) / 4.0
     lo = polygon_m.min(axis=1)
@@ -140,41 +147,92 @@ def estimate_triangles(polygon_m: FloatArray, size_min_m: float, size_max_m: flo
         pts = np.vstack([gx.ravel(), gy.ravel()])
         return pts[:, points_in_polygon(pts, polygon_m)], float(hx * hy)
 
+    def local_size(p: FloatArray) -> FloatArray:
+        if refine_point_m is None:
+            return np.full(p.shape[1], size_min_m)
+        c = np.asarray(refine_point_m, dtype=float)
+        return size_field(np.hypot(p[0] - c[0], p[1] - c[1]), size_min_m, size_max_m,
+                          refine_distance_m)
+
+    def graded(point: tuple[float, float]) -> float:
+        s = float(local_size(np.asarray(point, dtype=float).reshape(2, 1))[0])
+        h0 = min(corner_size_m, s)
+        r0, rs = h0 / corner_grading, s / corner_grading
+        return float(np.pi / (2 * tri) * (1.0 / corner_grading**2
+                                           + 2.0 * np.log(rs / r0) / corner_grading**2))
+
+    extra = sum(graded(c) for c in corner_points_m) if corner_size_m > 0 else 0.0
     pts, area = cells(lo, hi)
     if refine_point_m is None:
-        return float(pts.shape[1] * area / (tri * size_min_m**2))
+        return float(pts.shape[1] * area / (tri * size_min_m**2)) + extra
     centre = np.asarray(refine_point_m, dtype=float)
     half = 4.0 * refine_distance_m
 
     def count(p: FloatArray, a: float) -> float:
-        d = np.hypot(p[0] - centre[0], p[1] - centre[1])
-        return float(np.sum(a / (tri * size_field(d, size_min_m, size_max_m,
-                                                  refine_distance_m) ** 2)))
+        return float(np.sum(a / (tri * local_size(p) ** 2)))
 
     zone_lo, zone_hi = np.maximum(lo, centre - half), np.minimum(hi, centre + half)
     if half <= 0 or np.any(zone_hi <= zone_lo):
-        return count(pts, area)
+        return count(pts, area) + extra
     outside = np.any((pts < zone_lo[:, None]) | (pts > zone_hi[:, None]), axis=0)
     fine, fine_area = cells(zone_lo, zone_hi)
-    return count(pts[:, outside], area) + count(fine, fine_area)
+    return count(pts[:, outside], area) + count(fine, fine_area) + extra
 
 
-def refine_around_point(point_tag: int, size_min_m: float, size_max_m: float,
-                        refine_distance_m: float) -> None:
-    """In the current gmsh model: element size ``size_min_m`` within ``refine_distance_m`` of a
-    point, growing linearly to ``size_max_m`` at four times that distance."""
+def corner_size_field(distance_m: FloatArray, corner_size_m: float, grading: float,
+                      size_max_m: float) -> FloatArray:
+    """The element size (m) of :func:`grade_towards_points` at a distance (m) from the nearest
+    graded point: ``h(r) = min(size_max_m, max(corner_size_m, grading·r))``, a geometric grading
+    towards a corner where the displacement behaves like ``r^½`` (a clamped boundary meeting a
+    loaded one)."""
+    d = np.asarray(distance_m, dtype=float)
+    return np.asarray(np.minimum(size_max_m, np.maximum(corner_size_m, grading * d)))
+
+
+def _threshold(point_tags: Sequence[int], size_min_m: float, size_max_m: float,
+               dist_min_m: float, dist_max_m: float) -> int:
+    """A gmsh Threshold field on the distance to points: ``size_min_m`` up to ``dist_min_m``,
+    linear to ``size_max_m`` at ``dist_max_m``."""
     import gmsh
 
     fld = gmsh.model.mesh.field
     dist = fld.add("Distance")
-    fld.setNumbers(dist, "PointsList", [point_tag])
+    fld.setNumbers(dist, "PointsList", list(point_tags))
     thr = fld.add("Threshold")
     fld.setNumber(thr, "InField", dist)
     fld.setNumber(thr, "SizeMin", size_min_m)
     fld.setNumber(thr, "SizeMax", size_max_m)
-    fld.setNumber(thr, "DistMin", refine_distance_m)
-    fld.setNumber(thr, "DistMax", 4.0 * refine_distance_m)
-    fld.setAsBackgroundMesh(thr)
+    fld.setNumber(thr, "DistMin", dist_min_m)
+    fld.setNumber(thr, "DistMax", dist_max_m)
+    return int(thr)
+
+
+def refine_around_point(point_tag: int, size_min_m: float, size_max_m: float,
+                        refine_distance_m: float) -> int:
+    """In the current gmsh model: a size field of ``size_min_m`` within ``refine_distance_m`` of
+    a point, growing linearly to ``size_max_m`` at four times that distance (its tag)."""
+    return _threshold([point_tag], size_min_m, size_max_m, refine_distance_m,
+                      4.0 * refine_distance_m)
+
+
+def grade_towards_points(point_tags: Sequence[int], corner_size_m: float, grading: float,
+                         size_max_m: float) -> int:
+    """In the current gmsh model: the size field of :func:`corner_size_field` (its tag)."""
+    return _threshold(point_tags, corner_size_m, size_max_m, corner_size_m / grading,
+                      size_max_m / grading)
+
+
+def set_background(fields: Sequence[int]) -> None:
+    """The smallest of the size fields is the mesh size."""
+    import gmsh
+
+    fld = gmsh.model.mesh.field
+    if len(fields) == 1:
+        fld.setAsBackgroundMesh(fields[0])
+        return
+    low = fld.add("Min")
+    fld.setNumbers(low, "FieldsList", list(fields))
+    fld.setAsBackgroundMesh(low)
 
 
 def generate_quadratic() -> None:
@@ -195,6 +253,8 @@ def mesh_invitro(
     size_min_m: float = 2.0e-4,
     size_max_m: float = 1.5e-3,
     refine_distance_m: float = 3.0e-3,
+    corner_size_m: float = 0.0,
+    corner_grading: float = 0.4,
 ) -> skfem.MeshTri2:
     """Mesh the cylinder's cross-section (a disk) with quadratic triangles.
 
@@ -209,6 +269,9 @@ def mesh_invitro(
     refine_distance_m : float
         Distance (m) from the top over which the size stays ``size_min_m``; it then grows
         linearly to ``size_max_m`` at ``4 × refine_distance_m``.
+    corner_size_m, corner_grading : float
+        Grading towards the two clamp–wetted junctions (±R, R) from the centre
+        (:func:`corner_size_field`); ``corner_size_m = 0``: none.
 
     Returns
     -------
@@ -232,7 +295,11 @@ def mesh_invitro(
         gmsh.model.addPhysicalGroup(1, arcs[:2], name="wetted")
         gmsh.model.addPhysicalGroup(1, arcs[2:], name="clamped")
         gmsh.model.addPhysicalGroup(2, [surf], name="solid")
-        refine_around_point(top, size_min_m, size_max_m, refine_distance_m)
+        fields = [refine_around_point(top, size_min_m, size_max_m, refine_distance_m)]
+        if corner_size_m > 0:
+            fields.append(grade_towards_points([pts[0], pts[2]], corner_size_m, corner_grading,
+                                               size_max_m))
+        set_background(fields)
         generate_quadratic()
         nodes, tri6, _ = _read_triangles6()
     mesh = _quadratic_mesh(nodes, tri6)
@@ -247,6 +314,9 @@ def mesh_contour(
     size_max_m: float,
     refine_point_m: tuple[float, float] | None = None,
     refine_distance_m: float = 0.0,
+    corner_points_m: Sequence[tuple[float, float]] = (),
+    corner_size_m: float = 0.0,
+    corner_grading: float = 0.4,
 ) -> skfem.MeshTri2:
     """Mesh the inside of a counter-clockwise contour with quadratic triangles.
 
@@ -262,6 +332,11 @@ def mesh_contour(
         Where the mesh is finest (e.g. the constriction).
     refine_distance_m : float
         Radius (m) kept at ``size_min_m``.
+    corner_points_m : sequence of (float, float)
+        Points (m) to grade towards (:func:`corner_size_field`), e.g. where a clamped boundary
+        meets a loaded one; each must be a vertex of the contour.
+    corner_size_m, corner_grading : float
+        The grading's finest size (m) and rate (-); ``corner_size_m = 0``: none.
 
     Returns
     -------
@@ -290,13 +365,23 @@ def mesh_contour(
         groups = {name: gmsh.model.addPhysicalGroup(1, cs, name=name)
                   for name, cs in curves.items()}
         gmsh.model.addPhysicalGroup(2, [surf], name="solid")
-        if refine_point_m is None or refine_distance_m <= 0 or size_min_m == size_max_m:
-            gmsh.option.setNumber("Mesh.MeshSizeMin", size_min_m)
-            gmsh.option.setNumber("Mesh.MeshSizeMax", size_min_m)
-        else:
+        uniform = refine_point_m is None or refine_distance_m <= 0 or size_min_m == size_max_m
+        fields = []
+        if not uniform:
+            assert refine_point_m is not None
             centre = geo.addPoint(float(refine_point_m[0]), float(refine_point_m[1]), 0.0)
             geo.synchronize()
-            refine_around_point(centre, size_min_m, size_max_m, refine_distance_m)
+            fields.append(refine_around_point(centre, size_min_m, size_max_m, refine_distance_m))
+        graded = [tags[int(np.argmin(np.hypot(pts[0] - c[0], pts[1] - c[1])))]
+                  for c in corner_points_m] if corner_size_m > 0 else []
+        if graded:
+            fields.append(grade_towards_points(graded, corner_size_m, corner_grading,
+                                               size_min_m if uniform else size_max_m))
+        if fields:
+            set_background(fields)
+        else:
+            gmsh.option.setNumber("Mesh.MeshSizeMin", size_min_m)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", size_min_m)
         generate_quadratic()
         nodes, tri6, index = _read_triangles6()
         edges: dict[str, np.ndarray] = {}

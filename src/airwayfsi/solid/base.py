@@ -96,3 +96,8 @@ class LinearSolid(Solid, Protocol):
     def solve_many(self, loads: np.ndarray) -> np.ndarray:
         """Displacements (ndofs_u, k) for k load columns (ndofs, k) (one factorisation)."""
         ...
+
+    def flexibility(self, dofs: np.ndarray) -> np.ndarray:
+        """``(K⁻¹)_ΓΓ`` (m, m) on displacement dofs ``Γ`` (m,): displacements at ``Γ`` of unit
+        loads at ``Γ`` (zero rows and columns for constrained dofs)."""
+        ...

@@ -40,6 +40,12 @@ The stiffness matrix is assembled, condensed (Dirichlet dofs removed),
 symmetrically equilibrated and LU-factorised (SuperLU via
 :func:`scipy.sparse.linalg.splu`) once, in the constructor; every solve reuses
 that factorisation.
+
+:meth:`LinearElasticSolid.flexibility` gives the block ``(K⁻¹)_ΓΓ`` of the inverse on a set
+``Γ`` of boundary dofs (what a wall's dense compliance operator is made of) without a solve per
+dof: the dofs are ordered last (nested dissection of the others, METIS), so the trailing block
+of the factors is the Schur complement ``S = K_ΓΓ − K_ΓI K_II⁻¹ K_IΓ = L_ΓΓ U_ΓΓ`` and
+``(K⁻¹)_ΓΓ = S⁻¹``, a small dense inverse. That factorisation then serves every solve.
 """
 
 from __future__ import annotations
@@ -261,6 +267,55 @@ def hat_weights(x: np.ndarray, x_nodes: np.ndarray) -> sp.csr_matrix:
 # --------------------------------------------------------------------------- solver
 
 
+class _PermutedLU:
+    """A factorisation of ``A[order][:, order]`` that solves with ``A``."""
+
+    def __init__(self, lu: SuperLU, order: np.ndarray) -> None:
+        self.lu = lu
+        self.order = order
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b)
+        x[self.order] = self.lu.solve(np.ascontiguousarray(b[self.order]))
+        return x
+
+
+def interface_last_ordering(matrix: sp.spmatrix, last: np.ndarray,
+                            groups: np.ndarray | None = None) -> np.ndarray:
+    """A fill-reducing ordering (n,) of a symmetric-pattern matrix with the indices ``last``
+    at its end, in their given order: METIS nested dissection of the graph of the others.
+
+    ``groups`` (n,) gives each index its mesh node (the dofs u_x, u_y and, at a vertex, the
+    solid pressure p): the graph is that of the nodes, and each node's dofs follow in index
+    order (displacements before the pressure), so that a diagonal pivot is never the pressure
+    before its displacements (the saddle point's zero-ish pressure block)."""
+    import pymetis
+
+    n = matrix.shape[0]
+    keep = np.ones(n, dtype=bool)
+    keep[last] = False
+    interior = np.flatnonzero(keep)
+    if interior.size < 2:
+        return np.concatenate([interior, np.asarray(last, dtype=np.int64)])
+    grp = np.arange(interior.size) if groups is None else np.asarray(groups)[interior]
+    labels, node = np.unique(grp, return_inverse=True)
+    p = sp.csr_matrix((np.ones(interior.size), (node, np.arange(interior.size))),
+                      shape=(labels.size, interior.size))
+    a = abs(matrix[interior][:, interior])
+    g = (p @ (a + a.T) @ p.T).tocsr()
+    g.setdiag(0)
+    g.eliminate_zeros()
+    if labels.size < 2:
+        perm = np.arange(labels.size)
+    else:
+        perm = np.asarray(pymetis.nested_dissection(
+            pymetis.CSRAdjacency(g.indptr, g.indices))[0], dtype=np.int64)
+    rank = np.empty(labels.size, dtype=np.int64)
+    rank[perm] = np.arange(labels.size)
+    within = np.lexsort((interior, rank[node]))  # by node rank, then by index
+    return np.concatenate([interior[within], np.asarray(last, dtype=np.int64)])
+
+
 class LinearElasticSolid:
     """Plane-strain linear elastic solid, assembled and factorised once.
 
@@ -358,6 +413,14 @@ class LinearElasticSolid:
             K = elasticity_form(lam, mu).assemble(self.basis_u).tocsr()
         self.ndofs_u: int = int(self.basis_u.N)
         self.ndofs: int = int(K.shape[0])
+        # the mesh node of every dof (vertices, then P2 mid-edge nodes), for orderings
+        nodes = np.empty(self.ndofs, dtype=np.int64)
+        nodes[self.basis_u.nodal_dofs] = np.arange(mesh.nvertices)[None, :]
+        if self.basis_u.facet_dofs.size:
+            nodes[self.basis_u.facet_dofs] = mesh.nvertices + np.arange(mesh.nfacets)[None, :]
+        if self.basis_p is not None:
+            nodes[self.ndofs_u + self.basis_p.nodal_dofs] = np.arange(mesh.nvertices)[None, :]
+        self._dof_nodes = nodes
 
         fixed = [self.basis_u.get_dofs(self._facets(n)).flatten() for n in clamped]
         fixed += [
@@ -368,7 +431,7 @@ class LinearElasticSolid:
         self._free = np.setdiff1d(np.arange(self.ndofs), self.dirichlet_dofs)
         self.stiffness = K
         self.n_factorizations = 0
-        self._lu_cache: SuperLU | None = None if lazy else self._factorise(K)
+        self._lu_cache: SuperLU | _PermutedLU | None = None if lazy else self._factorise(K)
         self._facet_bases: dict[str, skfem.FacetBasis] = {}
         self._p1_projection: tuple[skfem.CellBasis, SuperLU] | None = None
 
@@ -381,7 +444,8 @@ class LinearElasticSolid:
             raise ValueError(f"unknown boundary {name!r}; available boundaries: {available}")
         return np.asarray(boundaries[name])
 
-    def _factorise(self, K: sp.csr_matrix) -> SuperLU:
+    def _factorise(self, K: sp.csr_matrix, last: np.ndarray | None = None
+                   ) -> SuperLU | _PermutedLU:
         # Symmetric diagonal equilibration D K_II D, d_i = 1/sqrt(max_j |K_ij|): in SI units
         # the displacement, coupling and compliance blocks differ by ~20 orders of magnitude
         # (mu ~ 1e3 Pa, h ~ 1e-4 m, h^2/lambda ~ 1e-16), which costs SuperLU several digits.
@@ -397,10 +461,20 @@ class LinearElasticSolid:
         # and factorises 4x faster. Diagonal pivoting is not guaranteed stable for a saddle
         # point, so the factors are checked on a random right-hand side and rebuilt with
         # partial pivoting if the relative residual exceeds 1e-10.
+        b = np.random.default_rng(0).standard_normal(scaled.shape[0])
+        if last is not None:  # the given dofs last, so that the factors hold their Schur block
+            order = interface_last_ordering(scaled, last, self._dof_nodes[free])
+            try:
+                ordered = _PermutedLU(splu(scaled[order][:, order].tocsc(),
+                                           permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                                           options={"SymmetricMode": True}), order)
+                if np.linalg.norm(scaled @ ordered.solve(b) - b) <= 1e-10 * np.linalg.norm(b):
+                    return ordered
+            except RuntimeError:
+                pass
         try:
             lu = splu(scaled, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                       options={"SymmetricMode": True})
-            b = np.random.default_rng(0).standard_normal(scaled.shape[0])
             if np.linalg.norm(scaled @ lu.solve(b) - b) <= 1e-10 * np.linalg.norm(b):
                 return lu
         except RuntimeError:  # exactly singular pivot
@@ -449,11 +523,49 @@ class LinearElasticSolid:
         return x
 
     @property
-    def _lu(self) -> SuperLU:
+    def _lu(self) -> SuperLU | _PermutedLU:
         """The factorisation, computed on first use when the solid was built with lazy=True."""
         if self._lu_cache is None:
             self._lu_cache = self._factorise(self.stiffness)
         return self._lu_cache
+
+    def flexibility(self, dofs: np.ndarray) -> np.ndarray:
+        """The block ``(K⁻¹)_ΓΓ`` (m per N/m) of the inverse stiffness on displacement dofs
+        ``Γ`` (m,), dense (m, m): the displacements at ``Γ`` of unit loads at ``Γ``. Rows and
+        columns of constrained dofs are zero.
+
+        Refactorises once with ``Γ`` ordered last (module docstring; the new factorisation
+        replaces the old one for every later solve) and inverts the Schur complement; if that
+        factorisation is not accurate, falls back to one solve per dof.
+        """
+        dofs = np.asarray(dofs, dtype=np.int64)
+        if dofs.ndim != 1 or np.any((dofs < 0) | (dofs >= self.ndofs_u)):
+            raise ValueError("dofs must be displacement dof indices, shape (m,)")
+        pos = -np.ones(self.ndofs, dtype=np.int64)
+        pos[self._free] = np.arange(self._free.size)
+        where = pos[dofs]
+        live = np.flatnonzero(where >= 0)
+        last = where[live]
+        out = np.zeros((dofs.size, dofs.size))
+        if last.size == 0:
+            return out
+        if np.unique(last).size != last.size:
+            raise ValueError("dofs must not repeat")
+        lu = self._factorise(self.stiffness, last)
+        self._lu_cache = lu
+        m = last.size
+        n = self._free.size
+        d = self._scale[last]
+        if isinstance(lu, _PermutedLU) and np.array_equal(lu.lu.perm_c[-m:], np.arange(n - m, n)) \
+                and np.array_equal(lu.lu.perm_r[-m:], np.arange(n - m, n)):
+            schur = lu.lu.L[-m:, -m:].toarray() @ lu.lu.U[-m:, -m:].toarray()
+            block = np.linalg.inv(schur)
+        else:  # one solve per dof
+            e = np.zeros((n, m))
+            e[last, np.arange(m)] = 1.0
+            block = lu.solve(e)[last]
+        out[np.ix_(live, live)] = d[:, None] * block * d[None, :]
+        return out
 
     # ------------------------------------------------------------------ solving
 

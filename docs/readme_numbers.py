@@ -152,9 +152,14 @@ def reproduction(values: dict[str, str]) -> None:
 
 
 def palate(values: dict[str, str]) -> None:
-    """The velum at Table 1: displacement against its local thickness."""
+    """The velum at Table 1: displacement against its local thickness; linear against
+    neo-Hookean."""
     case = af.build_case(config_from_dict({"case": "palate"}))
     sol = case.solve()
+    values["palate_linear_narrowing_pct"] = sig(100 * narrowing(sol), 3)
+    nh = af.build_case(config_from_dict({"case": "palate", "material": {"model": "neo-hookean"},
+                                         "coupling": {"strategy": "iqn-ils"}})).solve()
+    values["palate_neohookean_narrowing_pct"] = sig(100 * narrowing(nh), 3)
     check = case.report(sol, case.solid_state(sol))["small_deformation"]
     values["palate_max_displacement_mm"] = sig(check["max_displacement_m"] * 1e3, 2)
     values["palate_displacement_ratio"] = f"{check['max_displacement_over_thickness']:.2f}"

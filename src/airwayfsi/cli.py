@@ -198,6 +198,10 @@ def sweep(
     if points is not None:
         extra["study.points"] = points
     cfg = _load(config, set_, extra)
+    if continuation > 0 and cfg.material.model != "linear":
+        _fail(f"--continuation needs the wall's Jacobian, which material.model = "
+              f"{cfg.material.model!r} does not give; the sweep starts each point from the "
+              "last (use material.model = 'linear' for continuation)")
     _check_out(out, [config], force)
     st = cfg.study
     dps = pressure_range(st.pressure_drop_min_Pa, st.pressure_drop_max_Pa, st.points)

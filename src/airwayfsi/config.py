@@ -60,13 +60,34 @@ class GeometryConfig(_Section):
 
 
 class MaterialConfig(_Section):
-    """Linear, isotropic, homogeneous, nearly incompressible solid."""
+    """Isotropic, homogeneous, nearly incompressible solid: linear or hyperelastic."""
 
-    youngs_modulus_Pa: float = Field(8.0e5, gt=0, le=1e12, description="Young's modulus E (Pa).")
+    model: Literal["linear", "neo-hookean", "mooney-rivlin", "svk"] = Field(
+        "linear", description="linear: small-deformation elasticity (the paper's); neo-hookean, "
+        "mooney-rivlin: large-deformation, nearly incompressible (mixed u–p), μ = E/(2(1+ν)), "
+        "κ = E/(3(1−2ν)); svk: St Venant–Kirchhoff (compressible; for benchmarks).")
+    youngs_modulus_Pa: float = Field(8.0e5, gt=0, le=1e12, description="Young's modulus E (Pa): "
+                                     "the small-strain modulus of every model.")
     poisson_ratio: float = Field(0.499, gt=-1.0, lt=0.5, description="Poisson's ratio ν (-).")
     element: Literal["taylor-hood", "p2", "p1"] = Field(
         "taylor-hood", description="Finite element: mixed P2/P1 (locking-free), or P2/P1 "
         "displacement-only (these lock as ν → 0.5; kept for comparison).")
+    mooney_rivlin_fraction: float = Field(
+        0.2, ge=0.0, le=1.0, description="mooney-rivlin: C01/(C10 + C01), with C10 + C01 = μ/2 "
+        "(-); 0 is neo-Hookean.")
+    load_steps: int = Field(1, ge=1, le=1000, description="Hyperelastic models: load steps of "
+                            "the first solve from rest (later solves start from the last state; "
+                            "a step that fails is halved up to 6 times).")
+
+    @model_validator(mode="after")
+    def _element(self) -> MaterialConfig:
+        if self.model != "linear" and self.element == "p1":
+            raise ValueError(f"element = 'p1' is for model = 'linear' only; model = "
+                             f"{self.model!r} needs 'taylor-hood' or 'p2'")
+        if self.model != "linear" and self.element == "p2" and self.poisson_ratio >= 0.49:
+            raise ValueError(f"element = 'p2' locks at poisson_ratio = {self.poisson_ratio:g} "
+                             "(≥ 0.49): use 'taylor-hood'")
+        return self
 
 
 class FluidConfig(_Section):
@@ -338,6 +359,17 @@ class Config(_Section):
         if self.fluid.apply_wall_shear and self.wall.geometry == "exact":
             raise ValueError("fluid.apply_wall_shear is implemented for wall.geometry = "
                              "'linearised' only")
+        if self.material.model != "linear":
+            if self.wall.geometry == "linearised":
+                raise ValueError(f"material.model = {self.material.model!r} (large deformations) "
+                                 "needs wall.geometry = 'exact'")
+            if self.coupling.strategy == "newton":
+                raise ValueError(f"coupling.strategy = 'newton' needs the linear solid's "
+                                 f"compliance operator; with material.model = "
+                                 f"{self.material.model!r} use 'iqn-ils', 'aitken' or 'constant'")
+            if self.coupling.operator == "compliance":
+                raise ValueError("coupling.operator = 'compliance' needs material.model = "
+                                 "'linear'")
         return self
 
 

@@ -13,6 +13,7 @@
         ├── CouplingError
         │   ├── ConvergenceError
         │   ├── FluidModelError
+        │   ├── SolidModelError                 the solid failed on an iterate
         │   └── ClosureError
         ├── FluidSolveError
         │   ├── RNSPConvergenceError, RNSPBracketError          (fluid.rnsp)
@@ -175,6 +176,14 @@ class FluidModelError(CouplingError):
     """The fluid model failed on an iterate (e.g. a marching model that did not converge)."""
 
     outcome = "fluid-failed"
+
+
+class SolidModelError(CouplingError):
+    """The solid failed on an iterate of the coupling (a nonlinear solid that reached no
+    equilibrium: a load step that failed, an inverted element); the message says which and
+    where, and ``__cause__`` is the :class:`SolidSolveError`."""
+
+    outcome = "solid-failed"
 
 
 class ClosureError(CouplingError):

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import skfem
@@ -43,7 +43,8 @@ from ..coupling import (
 from ..errors import ConfigError
 from ..fluid import RNSP, Bernoulli, FluidModel
 from ..io.results import ExtraFiles
-from ..solid import LinearElasticSolid, SolidState, small_deformation_check
+from ..solid import Solid, SolidState, small_deformation_check
+from ..solid.hyperelastic import HyperelasticMaterial, HyperelasticSolid
 
 
 def make_fluid(f: FluidConfig) -> FluidModel:
@@ -60,6 +61,25 @@ def make_fluid(f: FluidConfig) -> FluidModel:
                     pressure_drop_rtol=f.rnsp_pressure_tolerance,
                     newton_tol=f.rnsp_newton_tolerance)
     raise ValueError(f"fluid.model: unknown model {f.model!r}")
+
+
+def make_hyperelastic_solid(config: Config, mesh: skfem.Mesh,
+                            clamped: Sequence[str]) -> HyperelasticSolid:
+    """The ``[material]`` section's large-deformation solid on a mesh."""
+    m = config.material
+    model: Literal["neo-hookean", "mooney-rivlin", "svk"]
+    if m.model == "neo-hookean":
+        model = "neo-hookean"
+    elif m.model == "mooney-rivlin":
+        model = "mooney-rivlin"
+    elif m.model == "svk":
+        model = "svk"
+    else:
+        raise ValueError(f"material.model: {m.model!r} is not a hyperelastic model")
+    element: Literal["taylor-hood", "p2"] = "p2" if m.element == "p2" else "taylor-hood"
+    material = HyperelasticMaterial(model, m.youngs_modulus_Pa, m.poisson_ratio,
+                                    m.mooney_rivlin_fraction)
+    return HyperelasticSolid(mesh, material, clamped, element)
 
 
 def coupling_settings(c: CouplingConfig) -> CouplingSettings:
@@ -101,7 +121,7 @@ class Case:
         :class:`~airwayfsi.geometry.palate.PalateGeometry`, …).
     mesh : skfem.MeshTri2
         Curved quadratic mesh with named boundaries.
-    solid : LinearElasticSolid
+    solid : Solid
         Factorised solid.
     wall : SolidWall
         The wall: a finite-element solid on the fluid grid.
@@ -116,7 +136,7 @@ class Case:
     config: Config
     geometry: Any
     mesh: skfem.Mesh
-    solid: LinearElasticSolid
+    solid: Solid
     wall: SolidWall
     fluid: FluidModel
     setup_seconds: dict[str, float] = field(default_factory=dict)
@@ -144,6 +164,8 @@ class Case:
         otherwise leaves it to a sweep that needs many solves.
         """
         c = self.config.coupling
+        if not self.wall.supports_compliance:
+            return
         cached = (c.operator == "auto" and self.cache is not None
                   and self.cache.path(self.wall.operator_key()).is_file())
         if c.operator == "compliance" or c.strategy == "newton" or cached:
@@ -156,7 +178,8 @@ class Case:
         directory is a file or read-only, an entry is not a file) gives a warning and the run
         goes on without it; ``compliance_source`` says what happened.
         """
-        if self.wall.compliance is not None or self.config.coupling.operator == "direct":
+        if (not self.wall.supports_compliance or self.wall.compliance is not None
+                or self.config.coupling.operator == "direct"):
             return
         t0 = time.perf_counter()
         matrix = None
@@ -214,6 +237,8 @@ class Case:
         """Build (or load) the compliance matrix when a sweep of ``points`` Δp values will need
         more sparse solves (≈ 8 per point) than building it costs (one per grid node), or when
         the strategy is Newton."""
+        if not self.wall.supports_compliance:
+            return
         if 8 * points > self.wall.compliance_shape[1] or self.config.coupling.strategy == "newton":
             self.ensure_compliance()
 
@@ -223,7 +248,13 @@ class Case:
         (through folds, where a Δp sweep stalls); see :mod:`airwayfsi.coupling.continuation`.
 
         Scales: the start's largest gap reduction (at least 1 % of the rest gap) and its Δp.
+        Needs the wall's Jacobian: a linear solid (``material.model = "linear"``).
         """
+        if not self.wall.supports_compliance:
+            raise ConfigError(f"continuation needs the wall's Jacobian, which a "
+                              f"{self.config.material.model!r} solid does not give; use a "
+                              "sweep (each point starts from the last) or material.model = "
+                              "'linear'")
         self.ensure_compliance()
         problem = WallProblem(self.wall, self.fluid, self.config.fluid.outlet_pressure_Pa)
         d_scale = max(float(np.max(np.abs(start.state_m))),
@@ -260,16 +291,26 @@ class Case:
     def deformation_check(self, state: SolidState) -> dict[str, Any]:
         """:func:`~airwayfsi.solid.small_deformation_check` with the ``[validity]`` thresholds:
         |u| against the local thickness and the gap at rest (a warning for a linearised wall
-        only), and the largest strain."""
+        only), and the largest strain; warnings for the linear solid only (they name the
+        large-deformation models), the values for every model."""
         v = self.config.validity
         points, thickness = self.thickness()
-        return small_deformation_check(
+        linear = self.config.material.model == "linear"
+        off = float("inf")  # a large-deformation solid has no small-deformation threshold
+        check = small_deformation_check(
             self.solid, state.displacement, points, thickness,
             self.wall.constriction(np.zeros(self.wall.state_size))[1],
-            v.max_displacement_over_thickness,
-            v.max_displacement_over_gap, v.max_strain,
-            "the linear, small-deformation model is outside its range here",
+            v.max_displacement_over_thickness if linear else off,
+            v.max_displacement_over_gap if linear else off, v.max_strain if linear else off,
+            "the linear, small-deformation model is outside its range here; material.model = "
+            "'neo-hookean' (or 'mooney-rivlin') models large deformations",
             first_order_gap=self.config.wall.geometry == "linearised")
+        check["material_model"] = self.config.material.model
+        if not linear:
+            for key in ("threshold_displacement_over_thickness",
+                        "threshold_displacement_over_gap", "threshold_strain"):
+                check[key] = None
+        return check
 
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
         """Case-specific ``summary.json`` entries of a run: the small-deformation check

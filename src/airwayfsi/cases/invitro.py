@@ -21,10 +21,12 @@ from .._types import FloatArray
 from ..config import Config
 from ..coupling import FEWall
 from ..coupling.exact_wall import ExactFEWall, FlatWall
+from ..coupling.hyperelastic_wall import HyperelasticWall
 from ..geometry import InVitroGeometry, mesh_invitro
 from ..geometry.mesh import estimate_triangles
 from ..solid import ElasticMaterial, LinearElasticSolid
-from .base import Case, check_mesh_budget, make_cache, make_fluid
+from ..solid.hyperelastic import HyperelasticSolid
+from .base import Case, check_mesh_budget, make_cache, make_fluid, make_hyperelastic_solid
 
 
 @dataclass
@@ -57,14 +59,26 @@ def build_invitro(config: Config) -> InVitroCase:
     mesh = mesh_invitro(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m,
                         m.corner_size_m, m.corner_grading)
     t1 = time.perf_counter()
+    xf = config.mesh.fluid_extent * geometry.radius_m
+    operator: Literal["auto", "direct"] = (
+        "direct" if config.coupling.operator == "direct" else "auto")
+    wall: FEWall | ExactFEWall | HyperelasticWall
+    solid: LinearElasticSolid | HyperelasticSolid
+    if config.material.model != "linear":
+        solid = make_hyperelastic_solid(config, mesh, ["clamped"])
+        t2 = time.perf_counter()
+        wall = HyperelasticWall(solid, "wetted", (-geometry.radius_m, geometry.radius_m),
+                                FlatWall(geometry.channel_height_m), geometry.width_m,
+                                geometry.channel_height_m, (-xf, xf),
+                                load_steps=config.material.load_steps)
+        case = InVitroCase(config, geometry, mesh, solid, wall, make_fluid(config.fluid),
+                           {"mesh": t1 - t0, "assemble": t2 - t1}, cache=None)
+        case.prepare()
+        return case
     material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
     solid = LinearElasticSolid(mesh, material, clamped=["clamped"],
                                element=config.material.element, lazy=True)
     t2 = time.perf_counter()
-    xf = config.mesh.fluid_extent * geometry.radius_m
-    operator: Literal["auto", "direct"] = (
-        "direct" if config.coupling.operator == "direct" else "auto")
-    wall: FEWall | ExactFEWall
     if config.wall.geometry == "exact":
         wall = ExactFEWall(solid, "wetted", (-geometry.radius_m, geometry.radius_m),
                            FlatWall(geometry.channel_height_m), geometry.width_m,

@@ -34,6 +34,7 @@ from .._types import FloatArray
 from ..config import Config
 from ..coupling import CoupledSolution, CurvedWall, SweepResult
 from ..coupling.exact_wall import ExactFEWall, PolylineWall
+from ..coupling.hyperelastic_wall import HyperelasticWall
 from ..errors import ConfigError, GeometryError
 from ..geometry.channel import check_no_crossing, curved_channel, place_opposite_wall
 from ..geometry.contour import LabelledContour, contour_from_mask, smooth_and_resample
@@ -47,10 +48,11 @@ from ..solid import (
     BoundaryChain,
     ElasticMaterial,
     LinearElasticSolid,
+    Solid,
     SolidState,
     boundary_loop,
 )
-from .base import Case, check_mesh_budget, make_cache, make_fluid
+from .base import Case, check_mesh_budget, make_cache, make_fluid, make_hyperelastic_solid
 
 
 def _upstream_point(contour: LabelledContour, flow: str) -> FloatArray:
@@ -111,7 +113,7 @@ class PalateCase(Case):
     """The soft-palate case (see the module docstring)."""
 
     geometry: PalateGeometry
-    wall: CurvedWall | ExactFEWall
+    wall: CurvedWall | ExactFEWall | HyperelasticWall
     #: The first-order wall on the same stations: the channel at rest (gap directions,
     #: closest points) for the report.
     first_order: CurvedWall | None = None
@@ -149,10 +151,10 @@ class PalateCase(Case):
         pts, dx, dy, labels = boundary_loop(self.solid)
         u = state.displacement
         w = self.wall
-        if isinstance(w, ExactFEWall):
-            wall_pts, pharynx_pts = w.interface(solution.state_m)
-        else:
+        if isinstance(w, CurvedWall):
             wall_pts, pharynx_pts = w.curved.wall_points_m, w.curved.opposite_points_m
+        else:
+            wall_pts, pharynx_pts = w.interface(solution.state_m)
         return ExtraFiles(
             tables={
                 "contour.csv": {
@@ -209,11 +211,12 @@ def build_palate(config: Config) -> PalateCase:
                         corners, m.corner_size_m, m.corner_grading)
     t1 = time.perf_counter()
     material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
-    solid = LinearElasticSolid(mesh, material, clamped=["attached"],
-                               element=config.material.element, lazy=True)
+    linear = LinearElasticSolid(mesh, material, clamped=["attached"],
+                                element=config.material.element, lazy=True)
+    solid: Solid = linear
     pharynx = geom.pharynx_m
     if pc.place_pharynx:  # exactly on the mesh's stations
-        chain = BoundaryChain(solid, "airway", geom.upstream_point_m)
+        chain = BoundaryChain(linear, "airway", geom.upstream_point_m)
         pharynx, shift = place_opposite_wall(chain.points_m, pharynx, pc.gap_m)
         check_no_crossing(pharynx, geom.contour.points_m, "pharyngeal wall")
         geom = PalateGeometry(geom.contour, geom.raw_contour, pharynx,
@@ -227,14 +230,24 @@ def build_palate(config: Config) -> PalateCase:
     # the first-order wall's checks of the channel (the gap runs through air, the centreline
     # does not fold) and its rest stations
     try:
-        curved = CurvedWall(solid, "airway", pharynx, geom.upstream_point_m, pc.width_m,
+        curved = CurvedWall(linear, "airway", pharynx, geom.upstream_point_m, pc.width_m,
                             pc.inlet_height_m, p_ref, others, geom.contour.points_m, operator)
     except ValueError as err:
         raise GeometryError(f"palate: {err}") from None
-    wall: CurvedWall | ExactFEWall = curved
+    wall: CurvedWall | ExactFEWall | HyperelasticWall = curved
     if config.wall.geometry == "exact":
-        wall = ExactFEWall(solid, "airway", geom.upstream_point_m, PolylineWall(pharynx),
-                           pc.width_m, pc.inlet_height_m, None, p_ref, others, operator)
+        nonlinear = (make_hyperelastic_solid(config, mesh, ["attached"])
+                     if config.material.model != "linear" else None)
+
+        def exact_wall(pharynx: FloatArray) -> ExactFEWall | HyperelasticWall:
+            if nonlinear is not None:
+                return HyperelasticWall(nonlinear, "airway", geom.upstream_point_m,
+                                        PolylineWall(pharynx), pc.width_m, pc.inlet_height_m,
+                                        None, p_ref, others, config.material.load_steps)
+            return ExactFEWall(linear, "airway", geom.upstream_point_m, PolylineWall(pharynx),
+                               pc.width_m, pc.inlet_height_m, None, p_ref, others, operator)
+
+        wall = exact_wall(pharynx)
         if pc.place_pharynx:  # the continuous surface, not its nodes, is gap_m away
             zero = np.zeros(wall.state_size)
             for _ in range(5):
@@ -249,8 +262,9 @@ def build_palate(config: Config) -> PalateCase:
                                       geom.translation_m + (pc.gap_m - h_c) * e,
                                       geom.upstream_point_m, geom.channel, geom.width_m,
                                       geom.source, geom.notes)
-                wall = ExactFEWall(solid, "airway", geom.upstream_point_m, PolylineWall(pharynx),
-                                   pc.width_m, pc.inlet_height_m, None, p_ref, others, operator)
+                wall = exact_wall(pharynx)
+        if nonlinear is not None:
+            solid = nonlinear  # the first-order wall keeps the linear one, for its checks
     h_c = float(np.min(wall.h_rest_m))
     c = config.fluid.separation_coefficient if config.fluid.model == "bernoulli" else 1.0
     if pc.inlet_height_m is not None and pc.inlet_height_m <= c * h_c:
@@ -260,7 +274,8 @@ def build_palate(config: Config) -> PalateCase:
             + ": the upstream channel must be wider than the jet it feeds")
     t2 = time.perf_counter()
     case = PalateCase(config, geom, mesh, solid, wall, make_fluid(config.fluid),
-                      {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling),
+                      {"mesh": t1 - t0, "assemble": t2 - t1},
+                      cache=make_cache(config.coupling) if wall.supports_compliance else None,
                       first_order=curved)
     case.prepare()
     return case

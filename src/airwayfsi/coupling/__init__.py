@@ -5,6 +5,8 @@ fixed-point loop, Δp sweeps and pseudo-arclength continuation.
 :mod:`.walls`               the :class:`Wall` protocol; linear FE wall under a flat wall;
                             Winkler springs
 :mod:`.curved_wall`         linear FE wall facing a curved rigid wall (the palate)
+:mod:`.exact_wall`          the deformed interface; the exact-geometry linear FE wall
+:mod:`.hyperelastic_wall`   the exact-geometry wall on a hyperelastic (large-deformation) solid
 :mod:`.relaxation`          constant, Aitken, IQN-ILS, Newton (swappable strategies)
 :mod:`.iteration`           :func:`solve_coupled`: fluid → pressure → wall → gap → …
 :mod:`.sweep`               :func:`sweep`: steady states over Δp with predictors, retries
@@ -15,6 +17,8 @@ fixed-point loop, Δp sweeps and pseudo-arclength continuation.
 from ..errors import ClosureError, ConvergenceError, CouplingError, FluidModelError
 from .continuation import Branch, SofteningWinklerProblem, WallProblem, trace_branch
 from .curved_wall import CurvedWall
+from .exact_wall import DeformedInterface, ExactFEWall, FlatWall, PolylineWall
+from .hyperelastic_wall import HyperelasticWall
 from .iteration import CoupledSolution, CouplingSettings, solve_coupled
 from .relaxation import AitkenRelaxation, ConstantRelaxation, Relaxation, make_relaxation
 from .sweep import SweepPoint, SweepResult, pressure_range, sweep
@@ -22,6 +26,11 @@ from .walls import FEWall, GapWall, LinearFEWall, SolidWall, Wall, WinklerWall
 
 __all__ = [
     "AitkenRelaxation",
+    "DeformedInterface",
+    "ExactFEWall",
+    "FlatWall",
+    "HyperelasticWall",
+    "PolylineWall",
     "Branch",
     "ClosureError",
     "ConstantRelaxation",

@@ -14,13 +14,15 @@ surface where it was. This wall does neither:
 * **constriction**: the minimum of the gap over the continuous deformed surface (the vertex of
   the quadratic ``y(t)`` of each edge for a flat wall; a bounded search on each edge otherwise),
   so the constriction height does not jump as the surface moves across nodes;
-* **follower load**: the wall pressure, piecewise linear along the chain between the stations
-  (constant beyond them), acts on the deformed surface: the traction ``−p n`` with ``n ds``
-  the rotated tangent ``R P′(t) dt`` gives the nodal forces
+* **follower load**: the wall pressure, given at the chain's nodes (the station values,
+  constant beyond them) and piecewise linear along each edge between its three nodes (hats
+  ``ψ_d`` at the edge parameter 0, ½, 1; monotone across the kink at separation; the
+  hyperelastic wall's load is the same), acts on the deformed surface: the traction ``−p n``
+  with ``n ds`` the rotated tangent ``R P′(t) dt`` gives the nodal forces
 
   .. math::  F_c = -\int_0^1 p(t)\, φ_c(t)\, R\,P'(t)\, dt = G(z)\, p ,
 
-  (3-point Gauss on each half edge, exact: the integrand is a quartic);
+  (3-point Gauss on each half edge, exact: the integrand is a quartic there);
 * **response**: ``z̃ = C F + z_ref`` with the dense compliance ``C = S K⁻¹ Sᵀ`` from the chain's
   nodal forces to its nodal displacements (the inverse of the stiffness's Schur complement on
   the chain's dofs, cached), and
@@ -59,7 +61,7 @@ from ..fluid.base import (
     finite_difference_streamwise_jacobian,
 )
 from ..geometry.polygon import closest_points
-from ..solid import BoundaryChain, LinearSolid, SolidState
+from ..solid import BoundaryChain, LinearSolid, Solid, SolidState
 from .walls import LinearFEWall
 
 #: 3-point Gauss–Legendre on [0, 1].
@@ -74,15 +76,17 @@ def _shape(t: FloatArray) -> tuple[FloatArray, FloatArray]:
     return phi, dphi
 
 
+# quadrature on the two halves of an edge: points (6,), weights (6,)
+_Q_T = np.concatenate([0.5 * _GAUSS_T, 0.5 + 0.5 * _GAUSS_T])
+_Q_W = np.concatenate([0.5 * _GAUSS_W, 0.5 * _GAUSS_W])
+_PHI, _DPHI = _shape(_Q_T)
+
+
 def _hats(t: FloatArray) -> FloatArray:
     """Piecewise-linear hats on [0, 1] with nodes 0, ½, 1, shape (3, k)."""
     return np.vstack([np.clip(1 - 2 * t, 0, 1), 1 - np.abs(2 * t - 1), np.clip(2 * t - 1, 0, 1)])
 
 
-# quadrature on the two halves of an edge: points (6,), weights (6,)
-_Q_T = np.concatenate([0.5 * _GAUSS_T, 0.5 + 0.5 * _GAUSS_T])
-_Q_W = np.concatenate([0.5 * _GAUSS_W, 0.5 * _GAUSS_W])
-_PHI, _DPHI = _shape(_Q_T)
 _HAT = _hats(_Q_T)
 
 
@@ -134,54 +138,21 @@ class _Geometry:
     slides: np.ndarray  # (n_s,) whether each closest point slides along the wall
 
 
-class ExactFEWall(LinearFEWall):
-    """A linear elastic solid whose deformed wetted surface the fluid sees (module docstring).
+class DeformedInterface:
+    """The wetted boundary of a solid as the fluid sees it when it deforms (module docstring:
+    state, geometry, constriction): what every exact-geometry wall shares, whatever its solid.
 
     Parameters
     ----------
-    solid : LinearSolid
-        Assembled solid with a P2 displacement basis.
-    boundary : str
-        The wetted boundary (one open curve).
-    upstream_point_m : (float, float)
-        The wetted boundary's end nearer to it is the inlet.
-    opposite : FlatWall or PolylineWall
-        The rigid opposite wall.
-    width_m : float
-        Span width (m).
-    inlet_height_m : float, optional
-        Upstream channel height H0 (m), ``A0 = w·H0``; default the gap at rest at the first
-        station.
-    station_range_m : (float, float), optional
-        Only chain nodes whose rest ``x`` lies in this range are fluid stations (the in-vitro
-        fluid extent); default every node.
-    reference_pressure_Pa : float
-        ``p_ref`` on ``reference_boundaries`` (Pa), applied at rest.
-    reference_boundaries : sequence of str
-        Faces loaded by ``p_ref``.
-    operator : "auto", "compliance" or "direct"
-        As for :class:`~airwayfsi.coupling.walls.FEWall` (``direct``: a sparse solve per call).
+    solid : Solid
+        A solid with a P2 displacement basis (only its mesh and boundary nodes are used here).
+    boundary, upstream_point_m, opposite, width_m, inlet_height_m, station_range_m
+        As for :class:`ExactFEWall`.
     """
 
-    _key_tag = b"airwayfsi-exact-compliance-v1"
-
-    def __init__(
-        self,
-        solid: LinearSolid,
-        boundary: str,
-        upstream_point_m: Sequence[float] | FloatArray,
-        opposite: OppositeWall,
-        width_m: float,
-        inlet_height_m: float | None = None,
-        station_range_m: tuple[float, float] | None = None,
-        reference_pressure_Pa: float = 0.0,
-        reference_boundaries: Sequence[str] = (),
-        operator: Literal["auto", "compliance", "direct"] = "auto",
-    ) -> None:
-        if operator not in ("auto", "compliance", "direct"):
-            raise ValueError(
-                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
-        self.solid = solid
+    def __init__(self, solid: Solid, boundary: str, upstream_point_m: Sequence[float] | FloatArray,
+                 opposite: OppositeWall, width_m: float, inlet_height_m: float | None = None,
+                 station_range_m: tuple[float, float] | None = None) -> None:
         self.boundary = boundary
         self.chain = BoundaryChain(solid, boundary, upstream_point_m)
         self.opposite = opposite
@@ -199,22 +170,6 @@ class ExactFEWall(LinearFEWall):
         idx = np.clip(np.arange(n_c), self.stations[0], self.stations[-1]) - self.stations[0]
         self.extension = sp.csr_matrix((np.ones(n_c), (np.arange(n_c), idx)),
                                        shape=(n_c, self.stations.size))
-        dofs = np.concatenate([self.chain.dofs_x, self.chain.dofs_y])
-        self.sampling = sp.csr_matrix((np.ones(2 * n_c), (np.arange(2 * n_c), dofs)),
-                                      shape=(2 * n_c, solid.ndofs_u))
-        self.load_operator = sp.csc_matrix(
-            (np.ones(2 * n_c), (dofs, np.arange(2 * n_c))), shape=(solid.ndofs, 2 * n_c))
-        self.reference_pressure_Pa = float(reference_pressure_Pa)
-        self.reference_load = np.zeros(solid.ndofs)
-        for name in reference_boundaries:
-            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
-        # orientation: the outward normal R P' points across the gap
-        mid = self.stations[self.stations.size // 2] // 2 * 2
-        k = min(mid // 2, self.chain.facets.size - 1)
-        p3 = x[:, 2 * k:2 * k + 3]
-        tangent = p3 @ _shape(np.array([0.5]))[1][:, 0]
-        e = opposite.gap(p3[:, 1:2])[2]
-        self._sign = 1.0 if tangent[1] * e[0, 0] - tangent[0] * e[1, 0] > 0 else -1.0
         self._cache: tuple[bytes, _Geometry] | None = None
         rest = self._geometry(np.zeros(2 * n_c))
         if np.any(rest.h <= 0):
@@ -225,35 +180,16 @@ class ExactFEWall(LinearFEWall):
         self.inlet_height_m = float(rest.h[0] if inlet_height_m is None else inlet_height_m)
         self.x_m = rest.s
         self.h_rest_m = rest.h
-        self.operator = operator
-        self.solves = 0
-        self._compliance: FloatArray | None = None
-        self._z_ref: FloatArray | None = None
-        if operator == "compliance":
-            self._compliance = self.compliance_matrix()
-
-    # ------------------------------------------------------------------ operators
 
     @property
-    def compliance_shape(self) -> tuple[int, int]:
-        """``(2 n_c, 2 n_c)``: chain nodal forces → chain nodal displacements."""
-        return (2 * self.n_nodes, 2 * self.n_nodes)
+    def applies_shear(self) -> bool:
+        """The wall shear is not applied to an exact-geometry wall."""
+        return False
 
     @property
     def state_size(self) -> int:
         """``2 n_c``: ``u_x`` then ``u_y`` of the chain's nodes."""
         return 2 * self.n_nodes
-
-    def _offset(self) -> FloatArray:
-        """``z_ref`` (m): the chain's displacement under ``p_ref`` on the reference faces."""
-        if self._z_ref is None:
-            if self.reference_pressure_Pa != 0.0 and np.any(self.reference_load):
-                self._z_ref = np.asarray(self.sampling @ self.solid.solve(
-                    self.reference_pressure_Pa * self.reference_load).displacement)
-                self.solves += 1
-            else:
-                self._z_ref = np.zeros(2 * self.n_nodes)
-        return self._z_ref
 
     # ------------------------------------------------------------------ geometry
 
@@ -343,6 +279,129 @@ class ExactFEWall(LinearFEWall):
         frac = float(np.clip(np.dot(pt - a_pt, seg) / max(float(seg @ seg), 1e-300), 0, 1))
         return float(geo.s[j - 1] + frac * (geo.s[j] - geo.s[j - 1])), best[1]
 
+    def _streamwise_jacobian(self, geo: _Geometry) -> FloatArray:
+        """``S_z = ∂s/∂z`` (n_s, 2 n_c): how the stations' streamwise coordinates move.
+
+        Flat wall: ``s_i = x_i``. Closest-point wall: ``s_i = Σ_{k<i} |m_{k+1} − m_k|`` with the
+        gap midpoints ``m = (P + q)/2``; the closest point slides along the wall by the
+        tangential part of ``δP``, so ``δm = (I − ½ e eᵀ) δP``, or stays at a vertex of the
+        wall, ``δm = ½ δP``."""
+        n, ns = self.n_nodes, self.stations.size
+        out = np.zeros((ns, 2 * n))
+        if isinstance(self.opposite, FlatWall):
+            out[np.arange(ns), self.stations] = 1.0
+            return out
+        m = 0.5 * (geo.points[:, self.stations] + geo.q)
+        chord = np.diff(m, axis=1)
+        c_hat = chord / np.hypot(*chord)  # (2, ns−1)
+        # dm_i/dP_i = I − ½ e_i e_iᵀ, (ns, 2, 2)
+        mz = np.eye(2)[None] - 0.5 * np.einsum("ai,bi->iab", geo.e, geo.e)
+        mz[~geo.slides] = 0.5 * np.eye(2)
+        # row k of D: ĉ_kᵀ (M_{k+1} δP_{k+1} − M_k δP_k)
+        d = np.zeros((ns - 1, 2 * n))
+        k = np.arange(ns - 1)
+        for beta in range(2):
+            w_next = np.einsum("ak,ka->k", c_hat, mz[1:, :, beta])
+            w_this = np.einsum("ak,ka->k", c_hat, mz[:-1, :, beta])
+            d[k, beta * n + self.stations[1:]] += w_next
+            d[k, beta * n + self.stations[:-1]] -= w_this
+        out[1:] = np.cumsum(d, axis=0)
+        return out
+
+
+class ExactFEWall(LinearFEWall, DeformedInterface):
+    """A linear elastic solid whose deformed wetted surface the fluid sees (module docstring).
+
+    Parameters
+    ----------
+    solid : LinearSolid
+        Assembled solid with a P2 displacement basis.
+    boundary : str
+        The wetted boundary (one open curve).
+    upstream_point_m : (float, float)
+        The wetted boundary's end nearer to it is the inlet.
+    opposite : FlatWall or PolylineWall
+        The rigid opposite wall.
+    width_m : float
+        Span width (m).
+    inlet_height_m : float, optional
+        Upstream channel height H0 (m), ``A0 = w·H0``; default the gap at rest at the first
+        station.
+    station_range_m : (float, float), optional
+        Only chain nodes whose rest ``x`` lies in this range are fluid stations (the in-vitro
+        fluid extent); default every node.
+    reference_pressure_Pa : float
+        ``p_ref`` on ``reference_boundaries`` (Pa), applied at rest.
+    reference_boundaries : sequence of str
+        Faces loaded by ``p_ref``.
+    operator : "auto", "compliance" or "direct"
+        As for :class:`~airwayfsi.coupling.walls.FEWall` (``direct``: a sparse solve per call).
+    """
+
+    _key_tag = b"airwayfsi-exact-compliance-v1"
+
+    def __init__(
+        self,
+        solid: LinearSolid,
+        boundary: str,
+        upstream_point_m: Sequence[float] | FloatArray,
+        opposite: OppositeWall,
+        width_m: float,
+        inlet_height_m: float | None = None,
+        station_range_m: tuple[float, float] | None = None,
+        reference_pressure_Pa: float = 0.0,
+        reference_boundaries: Sequence[str] = (),
+        operator: Literal["auto", "compliance", "direct"] = "auto",
+    ) -> None:
+        if operator not in ("auto", "compliance", "direct"):
+            raise ValueError(
+                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
+        self.solid = solid
+        DeformedInterface.__init__(self, solid, boundary, upstream_point_m, opposite, width_m,
+                                   inlet_height_m, station_range_m)
+        n_c = self.n_nodes
+        x = self.chain.points_m
+        dofs = np.concatenate([self.chain.dofs_x, self.chain.dofs_y])
+        self.sampling = sp.csr_matrix((np.ones(2 * n_c), (np.arange(2 * n_c), dofs)),
+                                      shape=(2 * n_c, solid.ndofs_u))
+        self.load_operator = sp.csc_matrix(
+            (np.ones(2 * n_c), (dofs, np.arange(2 * n_c))), shape=(solid.ndofs, 2 * n_c))
+        self.reference_pressure_Pa = float(reference_pressure_Pa)
+        self.reference_load = np.zeros(solid.ndofs)
+        for name in reference_boundaries:
+            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+        # orientation: the outward normal R P' points across the gap
+        mid = self.stations[self.stations.size // 2] // 2 * 2
+        k = min(mid // 2, self.chain.facets.size - 1)
+        p3 = x[:, 2 * k:2 * k + 3]
+        tangent = p3 @ _shape(np.array([0.5]))[1][:, 0]
+        e = opposite.gap(p3[:, 1:2])[2]
+        self._sign = 1.0 if tangent[1] * e[0, 0] - tangent[0] * e[1, 0] > 0 else -1.0
+        self.operator = operator
+        self.solves = 0
+        self._compliance: FloatArray | None = None
+        self._z_ref: FloatArray | None = None
+        if operator == "compliance":
+            self._compliance = self.compliance_matrix()
+
+    # ------------------------------------------------------------------ operators
+
+    @property
+    def compliance_shape(self) -> tuple[int, int]:
+        """``(2 n_c, 2 n_c)``: chain nodal forces → chain nodal displacements."""
+        return (2 * self.n_nodes, 2 * self.n_nodes)
+
+    def _offset(self) -> FloatArray:
+        """``z_ref`` (m): the chain's displacement under ``p_ref`` on the reference faces."""
+        if self._z_ref is None:
+            if self.reference_pressure_Pa != 0.0 and np.any(self.reference_load):
+                self._z_ref = np.asarray(self.sampling @ self.solid.solve(
+                    self.reference_pressure_Pa * self.reference_load).displacement)
+                self.solves += 1
+            else:
+                self._z_ref = np.zeros(2 * self.n_nodes)
+        return self._z_ref
+
     # ------------------------------------------------------------------ load and response
 
     def _load_matrix(self, state: FloatArray) -> sp.csr_matrix:
@@ -355,7 +414,7 @@ class ExactFEWall(LinearFEWall):
         p3 = pts[:, nodes]  # (2, 3, nf)
         tan = np.einsum("anf,nq->afq", p3, _DPHI)
         rot = self._sign * np.stack([tan[1], -tan[0]])  # R P'
-        # G[(c, α), d] = −Σ_q w φ_c ψ_d (R P')_α
+        # G[(c, α), d] = −Σ_q w φ_c ψ_d (R P')_α, ψ the hats
         vals = -np.einsum("q,cq,dq,afq->afcd", _Q_W, _PHI, _HAT, rot)  # (2, nf, 3, 3)
         n = self.n_nodes
         rows = np.empty((2, nf, 3, 3), dtype=np.int64)
@@ -412,35 +471,6 @@ class ExactFEWall(LinearFEWall):
             vals.append(sgn * base.ravel())
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                              shape=(2 * n, 2 * n))
-
-    def _streamwise_jacobian(self, geo: _Geometry) -> FloatArray:
-        """``S_z = ∂s/∂z`` (n_s, 2 n_c): how the stations' streamwise coordinates move.
-
-        Flat wall: ``s_i = x_i``. Closest-point wall: ``s_i = Σ_{k<i} |m_{k+1} − m_k|`` with the
-        gap midpoints ``m = (P + q)/2``; the closest point slides along the wall by the
-        tangential part of ``δP``, so ``δm = (I − ½ e eᵀ) δP``, or stays at a vertex of the
-        wall, ``δm = ½ δP``."""
-        n, ns = self.n_nodes, self.stations.size
-        out = np.zeros((ns, 2 * n))
-        if isinstance(self.opposite, FlatWall):
-            out[np.arange(ns), self.stations] = 1.0
-            return out
-        m = 0.5 * (geo.points[:, self.stations] + geo.q)
-        chord = np.diff(m, axis=1)
-        c_hat = chord / np.hypot(*chord)  # (2, ns−1)
-        # dm_i/dP_i = I − ½ e_i e_iᵀ, (ns, 2, 2)
-        mz = np.eye(2)[None] - 0.5 * np.einsum("ai,bi->iab", geo.e, geo.e)
-        mz[~geo.slides] = 0.5 * np.eye(2)
-        # row k of D: ĉ_kᵀ (M_{k+1} δP_{k+1} − M_k δP_k)
-        d = np.zeros((ns - 1, 2 * n))
-        k = np.arange(ns - 1)
-        for beta in range(2):
-            w_next = np.einsum("ak,ka->k", c_hat, mz[1:, :, beta])
-            w_this = np.einsum("ak,ka->k", c_hat, mz[:-1, :, beta])
-            d[k, beta * n + self.stations[1:]] += w_next
-            d[k, beta * n + self.stations[:-1]] -= w_this
-        out[1:] = np.cumsum(d, axis=0)
-        return out
 
     def response_jacobian(self, fluid: FluidModel, state: FloatArray, pressure_drop_Pa: float,
                           outlet_pressure_Pa: float, exact: bool = False) -> FloatArray | None:

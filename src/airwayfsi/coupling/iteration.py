@@ -32,6 +32,8 @@ from ..errors import (
     ClosureError,
     ConvergenceError,
     FluidModelError,
+    SolidModelError,
+    SolidSolveError,
 )
 from ..fluid.base import Channel, FluidModel, FluidSolution
 from .relaxation import AitkenRelaxation, Relaxation
@@ -158,6 +160,18 @@ def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
             f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
 
 
+def _response(wall: Wall, fluid: FluidSolution, state: FloatArray, pressure_drop_Pa: float,
+              k: int, residuals: list[float]) -> FloatArray:
+    """``wall.response`` with a nonlinear solid's failures turned into
+    :class:`SolidModelError`."""
+    try:
+        return np.asarray(wall.response(fluid, state))
+    except SolidSolveError as err:
+        raise SolidModelError(
+            f"the solid failed at Δp = {pressure_drop_Pa:.6g} Pa in coupling iteration {k}: "
+            f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
+
+
 def _relative_change(new: float, old: float | None) -> float:
     """``|new − old| / |new|`` (1 without a previous value, 0 when both vanish)."""
     if old is None:
@@ -218,7 +232,7 @@ def solve_coupled(
     for k in range(1, settings.max_iterations + 1):
         ch = _open_channel(wall, z, pressure_drop_Pa, k, residuals)
         sol = _fluid(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
-        z_new = np.asarray(wall.response(sol, z))
+        z_new = _response(wall, sol, z, pressure_drop_Pa, k, residuals)
         r = z_new - z
         res = float(np.linalg.norm(r) / max(np.linalg.norm(z_new),
                                             settings.absolute_displacement_m * np.sqrt(r.size)))

@@ -105,6 +105,12 @@ class SolidWall(Wall, Protocol):
     and the full solid state of a coupled state."""
 
     @property
+    def supports_compliance(self) -> bool:
+        """Whether the wall has a compliance operator (a linear solid); without one the other
+        operator members are not used."""
+        ...
+
+    @property
     def compliance(self) -> FloatArray | None:
         """The compliance operator if built, else None."""
         ...
@@ -281,6 +287,11 @@ class LinearFEWall(ABC):
     def applies_shear(self) -> bool:
         """Whether the wall is loaded by the fluid's wall shear too."""
         return self._applies_shear
+
+    @property
+    def supports_compliance(self) -> bool:
+        """A linear wall has a compliance operator."""
+        return True
 
     @abstractmethod
     def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:

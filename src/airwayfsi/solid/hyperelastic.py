@@ -492,12 +492,17 @@ class PressureLoad:
     node_dofs
         For nodal values: the ``u_x`` dof of each node (e.g. ``BoundaryChain.dofs_x``); by
         default the order of :meth:`HyperelasticSolid.boundary_nodes`.
+    interpolation
+        For nodal values: ``"p2"`` (the P2 trace) or ``"linear"`` (piecewise linear along each
+        edge between its vertex, mid-edge and vertex nodes, i.e. hats at the edge parameter
+        0, ½, 1: monotone, as the exact linear wall's load).
     """
 
     boundary: str
     pressure: float | PressureFunction | np.ndarray
     follower: bool = True
     node_dofs: np.ndarray | None = None
+    interpolation: Literal["p2", "linear"] = "p2"
 
     @classmethod
     def at_stations(cls, boundary: str, x_stations_m: np.ndarray, values_Pa: np.ndarray,
@@ -565,6 +570,13 @@ class NewtonSettings:
         Halvings of the Newton step in the line search.
     max_halvings
         Halvings of the load step after failures, below the initial ``1/n_steps``.
+    reuse_tangent
+        Before Newton, iterate with the last factorised tangent (chord iterations, a
+        back-substitution each) while each one lowers the relative residual by at least
+        ``chord_contraction``, at most ``max_chord`` of them; the first that does not hands
+        over to Newton from the best state. For a sequence of nearby solves (a coupling
+        iteration changes the load a little) most of them then need no factorisation. The
+        acceptance criteria are Newton's.
     """
 
     residual_rtol: float = 1e-10
@@ -573,6 +585,9 @@ class NewtonSettings:
     line_search: Literal["natural", "residual", "none"] = "natural"
     max_backtracks: int = 10
     max_halvings: int = 6
+    reuse_tangent: bool = False
+    max_chord: int = 12
+    chord_contraction: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("residual_rtol", "increment_rtol"):
@@ -582,7 +597,11 @@ class NewtonSettings:
         if self.line_search not in ("natural", "residual", "none"):
             raise InputError(f"line_search must be 'natural', 'residual' or 'none', "
                              f"got {self.line_search!r}")
-        for name, low in (("max_iterations", 1), ("max_backtracks", 0), ("max_halvings", 0)):
+        if not (0.0 < self.chord_contraction < 1.0):
+            raise InputError(f"chord_contraction must lie in (0, 1), got "
+                             f"{self.chord_contraction!r}")
+        for name, low in (("max_iterations", 1), ("max_backtracks", 0), ("max_halvings", 0),
+                          ("max_chord", 0)):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= low):
                 raise InputError(f"{name} must be an integer >= {low}, got {v!r}")
@@ -922,6 +941,9 @@ class HyperelasticSolid:
         self._scalar_of_xdof[self.basis_u.facet_dofs[0]] = scalar.facet_dofs[0]
         self._nscalar = int(scalar.N)
         self._centroids = mesh.p[:, mesh.t].mean(axis=1)  # vertices of each cell (m)
+        #: Tangent factorisations done (each Newton iteration does one).
+        self.factorizations = 0
+        self._chord_lu: tuple[_EquilibratedLU, float] | None = None
 
     # ------------------------------------------------------------------ Solid protocol
 
@@ -949,6 +971,22 @@ class HyperelasticSolid:
         if boundary not in self._facet_bases:
             self._facet_bases[boundary] = self.facet_basis(self._facets(boundary))
         return self._facet_bases[boundary]
+
+    def _split_facet_basis(self, boundary: str) -> skfem.FacetBasis:
+        """As :meth:`_facet_basis`, with the Gauss rule on each half of every edge: exact for
+        a pressure piecewise linear between the edge's nodes (kinked at t = ½)."""
+        key = boundary + "\0split"
+        if key not in self._facet_bases:
+            x, w = skfem.quadrature.get_quadrature(self.mesh.brefdom, FACET_INTORDER)
+            xs = np.hstack([0.5 * x, 0.5 + 0.5 * x])
+            ws = np.concatenate([0.5 * w, 0.5 * w])
+            mapping = (RoundoffIsoparametricMapping(self.mesh, self.mesh.elem(),
+                                                    self.mesh.bndelem)
+                       if not self.mesh.affine else None)
+            self._facet_bases[key] = skfem.FacetBasis(
+                self.mesh, self._elem_u, facets=self._facets(boundary), quadrature=(xs, ws),
+                mapping=mapping)
+        return self._facet_bases[key]
 
     def boundary_nodes(self, boundary: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Displacement nodes on a boundary (vertices and mid-edge nodes), sorted by ``x``
@@ -1085,9 +1123,22 @@ class HyperelasticSolid:
                     f"nodal pressure on {load.boundary!r} must give one value per displacement "
                     f"node of the boundary ({want.size}), with node_dofs naming each node's "
                     f"u_x dof; got {values.shape} values for {dofs.shape} dofs")
-            field_ = np.zeros(self._nscalar)
-            field_[self._scalar_of_xdof[dofs]] = values
-            out = np.asarray(fb.with_element(skfem.ElementTriP2()).interpolate(field_))
+            if load.interpolation == "linear":
+                # fb.X is the edge parameter t in [0, 1], from mesh.facets[0] to facets[1]
+                t = np.asarray(fb.X)[0]
+                by_dof = np.zeros(self.ndofs_u)
+                by_dof[dofs] = values
+                f = np.asarray(fb.find)
+                ends = self.mesh.facets[:, f]
+                p0 = by_dof[self.basis_u.nodal_dofs[0, ends[0]]][:, None]
+                p1 = by_dof[self.basis_u.nodal_dofs[0, ends[1]]][:, None]
+                pm = by_dof[self.basis_u.facet_dofs[0, f]][:, None]
+                out = (p0 * np.clip(1 - 2 * t, 0, 1)[None] + pm * (1 - np.abs(2 * t - 1))[None]
+                       + p1 * np.clip(2 * t - 1, 0, 1)[None])
+            else:
+                field_ = np.zeros(self._nscalar)
+                field_[self._scalar_of_xdof[dofs]] = values
+                out = np.asarray(fb.with_element(skfem.ElementTriP2()).interpolate(field_))
         if not np.all(np.isfinite(out)):
             raise InputError(f"pressure on {load.boundary!r} must be finite")
         return out
@@ -1109,7 +1160,9 @@ class HyperelasticSolid:
         for load in loads.pressures:
             if not isinstance(load, PressureLoad):
                 raise InputError(f"pressures must be PressureLoad objects, got {load!r}")
-            fb = self._facet_basis(load.boundary)
+            fb = (self._split_facet_basis(load.boundary) if load.interpolation == "linear"
+                  and not isinstance(load.pressure, int | float) and not callable(load.pressure)
+                  else self._facet_basis(load.boundary))
             p = self._pressure_at(load, fb)
             if load.follower:
                 followers.append(_Follower(fb, p))
@@ -1257,6 +1310,34 @@ class HyperelasticSolid:
             rel = max(rel, _ratio(float(np.linalg.norm(floor[~is_u])), ev.ref_p))
         return rel
 
+    def _chord(self, ev: _Evaluation, t: float, new: _LoadGroup, old: _LoadGroup,
+               floor: float, settings: NewtonSettings, residuals: list[float],
+               increments: list[float]) -> tuple[_Evaluation, bool]:
+        """Chord iterations with the last factorised tangent (:attr:`NewtonSettings.
+        reuse_tangent`): ``(state, converged)``, the state the best one reached."""
+        if self._chord_lu is None:
+            return ev, False
+        lu, tol = self._chord_lu
+        free = self._free
+        nu = self.ndofs_u
+        for _ in range(settings.max_chord):
+            y = lu.scaled_solve(-ev.residual[free])
+            dx = np.zeros(self.ndofs)
+            dx[free] = lu.d * y
+            inc = _relative_increment(ev.x[:nu], dx[:nu])
+            if self.basis_p is not None:
+                inc = max(inc, _relative_increment(ev.x[nu:], dx[nu:]))
+            residuals.append(ev.relative)
+            increments.append(inc)
+            if ev.relative <= tol and inc <= settings.increment_rtol:
+                return ev, True
+            trial = self._evaluate(ev.x + dx, t, new, old, floor)
+            if (isinstance(trial, _Inversion)
+                    or trial.relative > settings.chord_contraction * ev.relative):
+                return ev, False
+            ev = trial
+        return ev, False
+
     def _newton(self, x0: np.ndarray, t: float, new: _LoadGroup, old: _LoadGroup,
                 floor: float, settings: NewtonSettings) -> _Outcome:
         ev = self._evaluate(x0, t, new, old, floor)
@@ -1267,10 +1348,18 @@ class HyperelasticSolid:
         increments: list[float] = []
         free = self._free
         nu = self.ndofs_u
+        if settings.reuse_tangent:
+            ev, done = self._chord(ev, t, new, old, floor, settings, residuals, increments)
+            if done:
+                return _Outcome(True, ev.x, 0, residuals, increments, min_det_F=ev.min_det_F,
+                                floor=self._chord_lu[1] if self._chord_lu else 0.0)
         for it in range(settings.max_iterations + 1):
             K = self._tangent(ev, t, new, old)[free][:, free]
             lu = _EquilibratedLU(K)
             floor = self._round_off(K, ev)
+            self.factorizations += 1
+            if settings.reuse_tangent:
+                self._chord_lu = (lu, max(settings.residual_rtol, floor))
             tol = max(settings.residual_rtol, floor)
             dx = np.zeros(self.ndofs)
             y = lu.scaled_solve(-ev.residual[free])

@@ -1,0 +1,171 @@
+r"""A hyperelastic (large-deformation) wall: the exact-geometry wall on a nonlinear solid.
+
+The fluid side is that of :class:`~airwayfsi.coupling.exact_wall.ExactFEWall` (the state is the
+displacement ``z`` of the wetted boundary's nodes, the channel is measured from the moved
+surface, the constriction is the minimum of the continuous deformed P2 surface). The response
+solves the total-Lagrangian equilibrium of a
+:class:`~airwayfsi.solid.hyperelastic.HyperelasticSolid`
+
+.. math::  R(u) = f_{int}(u) - f_{ext}(u; p) = 0 ,
+
+with the fluid's wall pressure as a follower load on the deformed wetted surface (the station
+values at the chain's nodes, constant beyond the end stations, piecewise linear along each edge
+as the exact linear wall's, attached to material points) and ``p_ref`` as a follower load on
+the other faces; ``z̃`` is the chain's nodal displacement. Each response starts Newton from the
+previous one (its loads to the new ones, in ``load_steps`` steps the first time), so a coupling
+iteration near convergence costs one or two Newton iterations.
+
+There is no compliance operator: the coupling uses a strategy that needs none (Aitken,
+constant relaxation, IQN-ILS). A solid that does not reach equilibrium raises
+:class:`~airwayfsi.errors.SolidSolveError` (a load step that fails after its halvings, an
+inverted element), which the coupling reports with where it happened.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from .._types import FloatArray
+from ..fluid.base import FluidModel, FluidSolution
+from ..solid import SolidState
+from ..solid.hyperelastic import HyperelasticResult, HyperelasticSolid, NewtonSettings, PressureLoad
+from .exact_wall import DeformedInterface, OppositeWall
+
+
+class HyperelasticWall(DeformedInterface):
+    """The wetted boundary of a hyperelastic solid under the fluid's follower pressure.
+
+    Parameters
+    ----------
+    solid : HyperelasticSolid
+        The nonlinear solid (P2 displacement).
+    boundary, upstream_point_m, opposite, width_m, inlet_height_m, station_range_m
+        As for :class:`~airwayfsi.coupling.exact_wall.ExactFEWall`.
+    reference_pressure_Pa : float
+        ``p_ref`` (Pa) on ``reference_boundaries``, a follower load as well.
+    reference_boundaries : sequence of str
+        Faces loaded by ``p_ref``.
+    load_steps : int
+        Load steps of the first solve (from rest); later solves start from the last state.
+    newton : NewtonSettings, optional
+        The solid's Newton settings (default: the solid's, reusing the last factorised
+        tangent across solves, :attr:`~airwayfsi.solid.hyperelastic.NewtonSettings.
+        reuse_tangent`, while each chord iteration lowers the residual by 0.7 or more, up to
+        30 of them: on the palate at Table 1, 9 factorisations instead of 27 with the tangent
+        rebuilt at every solve, and 1.5 s instead of 3.4 s, ``benchmarks/RESULTS.md`` §6).
+
+    Attributes
+    ----------
+    solves : int
+        Nonlinear solves done.
+    newton_iterations : list of int
+        Newton iterations of each solve (summed over its load steps).
+    """
+
+    def __init__(
+        self,
+        solid: HyperelasticSolid,
+        boundary: str,
+        upstream_point_m: Sequence[float] | FloatArray,
+        opposite: OppositeWall,
+        width_m: float,
+        inlet_height_m: float | None = None,
+        station_range_m: tuple[float, float] | None = None,
+        reference_pressure_Pa: float = 0.0,
+        reference_boundaries: Sequence[str] = (),
+        load_steps: int = 1,
+        newton: NewtonSettings | None = None,
+    ) -> None:
+        if load_steps < 1:
+            raise ValueError(f"load_steps must be ≥ 1, got {load_steps}")
+        self.solid = solid
+        super().__init__(solid, boundary, upstream_point_m, opposite, width_m, inlet_height_m,
+                         station_range_m)
+        self.reference_pressure_Pa = float(reference_pressure_Pa)
+        self.reference_boundaries = tuple(reference_boundaries)
+        self.load_steps = int(load_steps)
+        self.newton = (replace(solid.newton, reuse_tangent=True, chord_contraction=0.7,
+                               max_chord=30) if newton is None else newton)
+        self.solves = 0
+        self.newton_iterations: list[int] = []
+        self._last: HyperelasticResult | None = None
+        self._memo: tuple[bytes, HyperelasticResult] | None = None
+
+    # ------------------------------------------------------------------ no compliance operator
+
+    @property
+    def supports_compliance(self) -> bool:
+        """A nonlinear wall has no compliance operator."""
+        return False
+
+    @property
+    def compliance(self) -> FloatArray | None:
+        """None: a nonlinear wall has no compliance operator."""
+        return None
+
+    @property
+    def compliance_shape(self) -> tuple[int, int]:
+        """``(0, 0)``: no operator."""
+        return (0, 0)
+
+    def operator_key(self) -> str:
+        """No operator, no key."""
+        return ""
+
+    def compliance_matrix(self) -> FloatArray:
+        """A nonlinear wall has no compliance operator."""
+        raise TypeError("a hyperelastic wall has no compliance operator")
+
+    def set_compliance(self, matrix: FloatArray) -> None:
+        """A nonlinear wall has no compliance operator."""
+        raise TypeError("a hyperelastic wall has no compliance operator")
+
+    def response_jacobian(self, fluid: FluidModel, state: FloatArray, pressure_drop_Pa: float,
+                          outlet_pressure_Pa: float, exact: bool = False) -> FloatArray | None:
+        """None: the coupling uses a strategy without the wall's Jacobian."""
+        return None
+
+    # ------------------------------------------------------------------ response
+
+    def _loads(self, pressure_Pa: FloatArray) -> tuple[PressureLoad, ...]:
+        nodal = np.asarray(self.extension @ np.asarray(pressure_Pa, dtype=float))
+        loads = [PressureLoad(self.boundary, nodal, True, self.chain.dofs_x, "linear")]
+        if self.reference_pressure_Pa != 0.0:
+            loads += [PressureLoad(name, self.reference_pressure_Pa, True)
+                      for name in self.reference_boundaries]
+        return tuple(loads)
+
+    def equilibrium(self, pressure_Pa: FloatArray) -> HyperelasticResult:
+        """The solid's equilibrium under the station pressures (Pa), from the last one."""
+        key = np.asarray(pressure_Pa, dtype=float).tobytes()
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        steps = self.load_steps if self._last is None else 1
+        result = self.solid.solve(pressures=self._loads(pressure_Pa), initial=self._last,
+                                  n_steps=steps, newton=self.newton)
+        self.solves += 1
+        self.newton_iterations.append(int(sum(result.iterations)))
+        self._last = result
+        self._memo = (key, result)
+        return result
+
+    def _sample(self, state: SolidState) -> FloatArray:
+        u = np.asarray(state.displacement)
+        return np.concatenate([u[self.chain.dofs_x], u[self.chain.dofs_y]])
+
+    def response(self, fluid: FluidSolution, state: FloatArray) -> FloatArray:
+        """``z̃``: the chain's displacement (m) at equilibrium under the fluid's pressure."""
+        return self._sample(self.equilibrium(fluid.pressure_Pa))
+
+    def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:
+        """The solid's equilibrium under a coupled state's pressure (a
+        :class:`~airwayfsi.solid.hyperelastic.HyperelasticResult`)."""
+        return self.equilibrium(fluid.pressure_Pa)
+
+    def reset(self) -> None:
+        """Forget the last equilibrium (the next solve starts from rest)."""
+        self._last = None
+        self._memo = None

@@ -141,6 +141,13 @@ def reproduction(values: dict[str, str]) -> None:
     sens = {(s["parameter"], s["value"]): s for s in numbers["sensitivity"]}
     soft = sens[("youngs_modulus_Pa", 2e4)]
     values["narrowing_E2e4_pct"] = sig(100 * (1 - soft["constriction_height_ratio"]), 2)
+    solids = {(c["case"], c["parameter"]): c for c in numbers["solid_models"]}
+    part = solids[("soft palate, Bernoulli", "pressure_drop_Pa")]["parting"]
+    values["palate_solids_part_Pa"] = "none" if part is None else sig(part, 2)
+    over_e = solids[("in-vitro, Bernoulli", "youngs_modulus_Pa")]
+    values["invitro_solids_largest_diff_pct"] = sig(100 * over_e["largest_difference"], 2)
+    values["invitro_solids_softest_kPa"] = sig(over_e["values"][-1] / 1e3, 1)
+    values["invitro_solids_softest_narrowing_pct"] = sig(100 * over_e["narrowing_linear"][-1], 2)
     claims = {c.statement: c for c in numbers["claims"]}
     diff = next(c for s, c in claims.items() if "differ significantly" in s)
     values["reproduction_bernoulli_rnsp_holds"] = "holds" if diff.holds else "does not hold"

@@ -9,15 +9,18 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import airwayfsi as af
 from airwayfsi.config import config_from_dict
 from airwayfsi.reproduce import QUICK, reproduce
+from airwayfsi.reproduce.runs import first_exceeding
 
 SECTIONS = ["## Table 1: the paper's parameters and the values used", "## Assumptions",
             "## Claims of the paper, checked", "## Results at Table 1",
-            "## Sensitivity (in-vitro, Δp = 600 Pa)", "## Figures",
+            "## Sensitivity (in-vitro, Δp = 600 Pa)",
+            "## The paper's linear solid against a large-deformation solid", "## Figures",
             "## Mesh, grids and solver", "## Versions"]
 
 
@@ -45,6 +48,48 @@ def test_every_claim_is_checked(quick_run: tuple[Path, dict[str, object]]) -> No
             assert "normalised slope" in c.evidence
             assert c.holds == c.evidence.startswith("flow-limited (hypopnea)")
         assert "%" in c.evidence or "Pa" in c.evidence
+
+
+def test_linear_and_large_deformation_solids_side_by_side(
+        quick_run: tuple[Path, dict[str, object]]) -> None:
+    """Both Bernoulli cases with the linear and the neo-Hookean solid: in vitro at the paper's
+    E they agree to 1e-4 of the narrowing (quick mesh: 0.008 % at 1200 Pa) and do not part by
+    1 % down to E = 10 kPa (0.30 %, 14 % narrowing); the palate narrows less with large
+    deformations (3.2 % at Table 1, coarse sweep) and the two part below Table 1's 70 Pa."""
+    out, numbers = quick_run
+    solids = {(c["case"], c["parameter"]): c for c in numbers["solid_models"]}  # type: ignore
+    assert set(solids) == {("in-vitro, Bernoulli", "pressure_drop_Pa"),
+                           ("in-vitro, Bernoulli", "youngs_modulus_Pa"),
+                           ("soft palate, Bernoulli", "pressure_drop_Pa")}
+    vitro = solids["in-vitro, Bernoulli", "pressure_drop_Pa"]
+    assert vitro["parting"] is None and 0 < vitro["largest_difference"] < 1e-4
+    soft = solids["in-vitro, Bernoulli", "youngs_modulus_Pa"]
+    assert soft["values"][-1] == 1e4 and soft["narrowing_linear"][-1] > 0.1
+    assert soft["parting"] is None and 1e-3 < soft["largest_difference"] < 5e-3
+    palate = solids["soft palate, Bernoulli", "pressure_drop_Pa"]
+    assert palate["parting"] is not None and 0 < palate["parting"] < 70
+    at_70 = palate["values"].index(70.0)
+    assert palate["narrowing_large"][at_70] < palate["narrowing_linear"][at_70]
+    assert 0.02 < palate["largest_difference"] < 0.05
+    md = (out / "report.md").read_text()
+    assert "they part by 1 % at Δp ≈" in md and "](solid_models.png)" in md
+    assert (out / "solid_models.png").is_file()
+    with (out / "solids_soft-palate_bernoulli_pressure_drop_Pa.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["pressure_drop_Pa"]) for r in rows] == palate["values"]
+    assert {r["outcome_neo-hookean"] for r in rows} == {"converged"}
+
+
+def test_first_exceeding_interpolates_from_the_last_value_within() -> None:
+    x = np.array([0.0, 10.0, 20.0, 30.0])
+    assert first_exceeding(x, np.array([0.0, 0.005, -0.015, 0.03]), 0.01) == pytest.approx(15.0)
+    assert first_exceeding(x, np.array([0.0, 0.005, np.nan, 0.015]), 0.01) == pytest.approx(
+        20.0)  # from the last finite value
+    assert first_exceeding(x, np.array([0.02, 0.0, 0.0, 0.0]), 0.01) == 0.0
+    assert first_exceeding(x, np.array([0.0, 0.01, -0.01, np.nan]), 0.01) is None
+    e = np.array([1e5, 1e4])
+    assert first_exceeding(e, np.array([0.0, 0.02]), 0.01, log=True) == pytest.approx(
+        np.sqrt(1e9))
 
 
 def test_report_has_every_section_and_figure(quick_run: tuple[Path, dict[str, object]]) -> None:

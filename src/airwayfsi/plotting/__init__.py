@@ -8,6 +8,7 @@ Figure; none solves anything, none shows anything (the Agg backend). :func:`save
 :mod:`.invitro`        the cylinder at rest and deformed (figures 6 and 7)
 :mod:`.palate`         the velum at rest and deformed (figure 10)
 :mod:`.sensitivity`    the reproduction's sensitivity panel
+:mod:`.solid_models`   linear against large-deformation solid
 =====================  =========================================================
 
 A new family of figures is one module here.
@@ -19,6 +20,7 @@ from .fluid import fluid_figure, velocity_profiles_figure, wall_shear_figure
 from .invitro import cylinder_figure
 from .palate import velum_figure
 from .sensitivity import sensitivity_figure
+from .solid_models import solid_model_figure
 from .sweep import constriction_comparison_figure, constriction_figure, flow_rate_figure
 
 __all__ = [
@@ -31,6 +33,7 @@ __all__ = [
     "pressure_figure",
     "save",
     "sensitivity_figure",
+    "solid_model_figure",
     "velocity_profiles_figure",
     "velum_figure",
     "wall_figure",

@@ -8,6 +8,8 @@
 * the soft palate at Table 1 (fig. 10 and its flow-limitation curve) when that case is
   available;
 * a sensitivity panel at Table 1's Δp: E, hc and c varied one at a time;
+* the paper's linear solid against a large-deformation (neo-Hookean) solid: every Bernoulli
+  case's sweep with both, the in-vitro case over E with both, and where they part by 1 %;
 
 checks each qualitative claim of the paper's sections 3–4 from the computed numbers, and writes
 ``report.md``, a self-contained ``report.html``, the figures (PNG) and the data behind every
@@ -30,10 +32,19 @@ from ..errors import AirwayFSIError
 from ..io.results import curve_columns, write_csv, write_files, write_json
 from ..io.safe import atomic_directory, check_output_directory
 from .claims import Claim, check_claims
-from .report import key_numbers, markdown, to_html, versions
-from .runs import QUICK, CaseRun, ReproduceSettings, run_case, sensitivity
+from .report import MATERIAL_NAMES, key_numbers, markdown, to_html, versions
+from .runs import (
+    QUICK,
+    CaseRun,
+    ReproduceSettings,
+    SolidModelComparison,
+    run_case,
+    sensitivity,
+    solid_model_comparison,
+)
 
-__all__ = ["QUICK", "CaseRun", "Claim", "ReproduceSettings", "reproduce"]
+__all__ = ["QUICK", "CaseRun", "Claim", "ReproduceSettings", "SolidModelComparison",
+           "reproduce"]
 
 
 def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
@@ -66,22 +77,29 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
         except AirwayFSIError as err:  # reported in the report, not hidden
             skipped.append(f"{label}: failed ({type(err).__name__}: {err})")
     sens = sensitivity(cfg_b, settings, say)
+    solids: list[SolidModelComparison] = []
+    if settings.large_deformation:
+        try:
+            solids = solid_model_comparison(runs, settings, say)
+        except AirwayFSIError as err:
+            skipped.append(f"linear against {settings.large_deformation_model} solid: failed "
+                           f"({type(err).__name__}: {err})")
     claims = check_claims(runs)
-    numbers = key_numbers(runs, sens)
+    numbers = key_numbers(runs, sens, solids)
     say("writing the report")
     with atomic_directory(out, force=force) as tmp:
-        figs = _figures(runs, sens, tmp)
+        figs = _figures(runs, sens, tmp, solids)
         elapsed = time.perf_counter() - t_start
         meta = {"run_time_s": elapsed, "versions": versions(), "skipped": skipped}
         write_json(tmp / "numbers.json", {**numbers, "claims": [c.__dict__ for c in claims]})
-        md = markdown(runs, claims, sens, figs, meta)
+        md = markdown(runs, claims, sens, figs, meta, solids)
         (tmp / "report.md").write_text(md, encoding="utf-8")
         (tmp / "report.html").write_text(to_html(md, tmp, figs), encoding="utf-8")
     return {**numbers, "claims": claims, "skipped": skipped}
 
 
-def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]],
-             tmp: Path) -> list[tuple[str, str]]:
+def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]], tmp: Path,
+             solids: list[SolidModelComparison]) -> list[tuple[str, str]]:
     """Write every figure and the CSV behind it into ``tmp``; returns ``(file, caption)``."""
     figs: list[tuple[str, str]] = []
     bern = runs["in-vitro, Bernoulli"]
@@ -134,4 +152,23 @@ def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]],
     write_csv(tmp / "sensitivity.csv", {k: [r[k] for r in sens] for k in sens[0]})
     plotting.save(plotting.sensitivity_figure(sens), tmp / "sensitivity.png")
     figs.append(("sensitivity.png", "Sensitivity of the in-vitro result to E, hc and c"))
+    if solids:
+        for c in solids:
+            slug = (c.label.replace(", ", "_").replace(" ", "-").replace("/", "").lower()
+                    + "_" + c.parameter)
+            write_csv(tmp / f"solids_{slug}.csv", {
+                c.parameter: c.values, "narrowing_linear": c.narrowing_linear,
+                f"narrowing_{c.model}": c.narrowing_large,
+                "relative_difference": c.relative_difference,
+                "outcome_linear": c.outcome_linear, f"outcome_{c.model}": c.outcome_large})
+        plotting.save(plotting.solid_model_figure([
+            {"label": f"{c.label}, {c.fixed_text}",
+             "parameter": c.parameter, "model": MATERIAL_NAMES.get(c.model, c.model),
+             "values": c.values,
+             "narrowing_linear": c.narrowing_linear, "narrowing_large": c.narrowing_large,
+             "relative_difference": c.relative_difference, "threshold": c.threshold,
+             "parting": c.parting} for c in solids]), tmp / "solid_models.png")
+        figs.append(("solid_models.png", "The paper's linear solid against the "
+                     f"{MATERIAL_NAMES.get(solids[0].model, solids[0].model)} solid: narrowing (top) and relative difference "
+                     "(bottom, parting threshold dotted)"))
     return figs

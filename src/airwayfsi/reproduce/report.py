@@ -15,7 +15,7 @@ import numpy as np
 
 from .._version import __version__
 from .claims import Claim
-from .runs import CaseRun
+from .runs import CaseRun, SolidModelComparison
 
 PAPER_TABLE1 = {
     "in-vitro": {"pressure_drop_Pa": 600.0, "separation_coefficient": 1.05,
@@ -25,6 +25,11 @@ PAPER_TABLE1 = {
                     "constriction_height_m": 8.5e-3, "youngs_modulus_Pa": 5e4,
                     "poisson_ratio": 0.499},
 }
+
+
+#: How the report names the solid models (``material.model``).
+MATERIAL_NAMES = {"linear": "linear", "neo-hookean": "neo-Hookean",
+                  "mooney-rivlin": "Mooney–Rivlin", "svk": "St Venant–Kirchhoff"}
 
 
 def versions() -> dict[str, str]:
@@ -82,7 +87,8 @@ def assumptions(runs: dict[str, CaseRun]) -> list[tuple[str, str, str]]:
     return rows
 
 
-def key_numbers(runs: dict[str, CaseRun], sens: list[dict[str, Any]]) -> dict[str, Any]:
+def key_numbers(runs: dict[str, CaseRun], sens: list[dict[str, Any]],
+                solids: list[SolidModelComparison] | None = None) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for label, run in runs.items():
         s = run.table1
@@ -100,7 +106,47 @@ def key_numbers(runs: dict[str, CaseRun], sens: list[dict[str, Any]]) -> dict[st
         }
     out["sensitivity"] = [{k: r[k] for k in ("parameter", "value", "constriction_height_ratio",
                                              "flow_rate_m3_s")} for r in sens]
+    out["solid_models"] = [{
+        "case": c.label, "parameter": c.parameter, "model": c.model,
+        "values": c.values.tolist(), "narrowing_linear": c.narrowing_linear.tolist(),
+        "narrowing_large": c.narrowing_large.tolist(), "threshold": c.threshold,
+        "parting": c.parting, "largest_difference": c.largest_difference}
+        for c in solids or []]
     return out
+
+
+def solid_model_section(solids: list[SolidModelComparison]) -> list[str]:
+    """The report's comparison of the paper's linear solid with the large-deformation one."""
+    if not solids:
+        return []
+    model = MATERIAL_NAMES.get(solids[0].model, solids[0].model)
+    parts = ["## The paper's linear solid against a large-deformation solid", "",
+             f"The paper's solid is linear elastic (small deformations). Here each Bernoulli case "
+             f"is run again with a nearly incompressible {model} solid (total Lagrangian, mixed "
+             "u–p Taylor–Hood, the wall pressure a follower load on the deformed surface; same "
+             "E, ν, mesh and Δp). Both walls are measured the same way (the exact deformed "
+             "surface). The two *part* where the narrowings differ by more than "
+             f"{100 * solids[0].threshold:g} % (relative).", ""]
+    for c in solids:
+        name = "Δp" if c.parameter == "pressure_drop_Pa" else "E"
+        unit = "Pa"
+        fixed = c.fixed_text
+        rows = []
+        for v, a, b, d, oa, ob in zip(c.values, c.narrowing_linear, c.narrowing_large,
+                                      c.relative_difference, c.outcome_linear, c.outcome_large,
+                                      strict=True):
+            rows.append([f"{v:g}", f"{100 * a:.4f}" if np.isfinite(a) else oa,
+                         f"{100 * b:.4f}" if np.isfinite(b) else ob,
+                         f"{100 * d:+.3f}" if np.isfinite(d) else "–"])
+        parting = c.parting
+        verdict = (f"they part by {100 * c.threshold:g} % at {name} ≈ {parting:.3g} {unit}"
+                   if parting is not None else
+                   f"they stay within {100 * c.threshold:g} % over the whole range (largest "
+                   f"difference {100 * c.largest_difference:.3f} %)")
+        parts += [f"**{c.label}, {name} varied ({fixed})**: {verdict}.", "",
+                  _table([f"{name} ({unit})", "narrowing, linear (%)",
+                          f"narrowing, {model} (%)", "relative difference (%)"], rows), ""]
+    return parts
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -110,7 +156,8 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 
 
 def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str, Any]],
-              figs: list[tuple[str, str]], meta: dict[str, Any]) -> str:
+              figs: list[tuple[str, str]], meta: dict[str, Any],
+              solids: list[SolidModelComparison] | None = None) -> str:
     parts = ["# Reproduction of Chouly et al., *Reproduction of hypopnea phenomenon using a "
              "physical and numerical model*, section 3", "",
              f"airwayfsi {__version__}; run time {meta['run_time_s']:.1f} s.", ""]
@@ -156,6 +203,7 @@ def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str,
                      [[r["parameter"], f"{r['value']:g}", r["outcome"],
                        f"{r['constriction_height_ratio']:.6f}", f"{r['flow_rate_m3_s']:.6e}",
                        f"{r['flow_rate_rigid_m3_s']:.6e}"] for r in sens]), ""]
+    parts += solid_model_section(solids or [])
     parts += ["## Figures", ""]
     for name, caption in figs:
         parts += [f"![{caption}]({name})", "", f"*{caption}* (data: CSV files alongside)", ""]

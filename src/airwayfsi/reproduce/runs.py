@@ -35,6 +35,12 @@ class ReproduceSettings:
         Include RNS/P (when the package has it).
     palate : bool
         Include the soft palate (when the package has it).
+    large_deformation : bool
+        Run every Bernoulli case again with the large-deformation solid
+        ``large_deformation_model`` (same E, ν, mesh and Δp), and the in-vitro case at Table 1's
+        Δp over ``large_deformation_moduli_Pa`` with both solids.
+    parting_threshold : float
+        Relative difference in narrowing at which the two solids are said to part (0.01: 1 %).
     """
 
     sweep_points: int = 13
@@ -45,13 +51,18 @@ class ReproduceSettings:
     separation_coefficients: tuple[float, ...] = (1.0, 1.05, 1.1, 1.2)
     rnsp: bool = True
     palate: bool = True
+    large_deformation: bool = True
+    large_deformation_model: str = "neo-hookean"
+    large_deformation_moduli_Pa: tuple[float, ...] = (8e5, 2e5, 5e4, 2e4, 1e4, 5e3)
+    parting_threshold: float = 0.01
 
 
 #: A smoke test of the whole reproduction (``airwayfsi reproduce --quick``): coarse meshes,
 #: five sweep points, two values per sensitivity panel.
 QUICK = ReproduceSettings(sweep_points=5, mesh={"size_min_m": 4e-4, "size_max_m": 2e-3},
                           youngs_moduli_Pa=(5e4, 8e5), gaps_m=(0.8e-3, 1.1e-3),
-                          separation_coefficients=(1.05, 1.2))
+                          separation_coefficients=(1.05, 1.2),
+                          large_deformation_moduli_Pa=(8e5, 1e4))
 
 
 @dataclass
@@ -118,3 +129,125 @@ def sensitivity(base: Config, settings: ReproduceSettings,
                            flow_rate_rigid_m3_s=np.nan, iterations=err.iterations)
             rows.append(row)
     return rows
+
+
+@dataclass
+class SolidModelComparison:
+    """The paper's linear solid against a large-deformation one on the same case and mesh.
+
+    ``values`` is the varied parameter (``parameter``: ``"pressure_drop_Pa"`` or
+    ``"youngs_modulus_Pa"``); the narrowings ``1 − h_c/h_c,rest`` (-) of both solids at each
+    value (NaN where a solve failed, its outcome in ``outcome_linear``/``outcome_large``).
+    ``parting`` is the value where ``|n_large/n_linear − 1|`` first exceeds ``threshold``, in
+    the order of ``values`` (interpolated linearly in Δp, logarithmically in E), or None when
+    it does not within the range.
+    """
+
+    label: str
+    parameter: str
+    model: str
+    values: np.ndarray
+    narrowing_linear: np.ndarray
+    narrowing_large: np.ndarray
+    outcome_linear: list[str]
+    outcome_large: list[str]
+    threshold: float
+    fixed: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def relative_difference(self) -> np.ndarray:
+        """``n_large / n_linear − 1`` (-); NaN where a solve failed or the linear narrowing is
+        zero, except at Δp = 0 where both narrowings vanish: there it is 0, the limit (the
+        difference of the two solids is O(Δp²) and the narrowing O(Δp), as
+        ``tests/test_hyperelastic_wall.py`` asserts)."""
+        lin = np.where(self.narrowing_linear > 0, self.narrowing_linear, np.nan)
+        d = np.asarray(self.narrowing_large / lin - 1.0)
+        if self.parameter == "pressure_drop_Pa":
+            at_rest = (self.values == 0) & (self.narrowing_linear == 0) & (
+                self.narrowing_large == 0)
+            d = np.where(at_rest, 0.0, d)
+        return d
+
+    @property
+    def fixed_text(self) -> str:
+        """The parameters held fixed, for captions: ``"E = 8e+05 Pa"``."""
+        names = {"youngs_modulus_Pa": "E", "pressure_drop_Pa": "Δp"}
+        return ", ".join(f"{names.get(k, k)} = {v:g} Pa" for k, v in self.fixed.items())
+
+    @property
+    def parting(self) -> float | None:
+        return first_exceeding(self.values, self.relative_difference, self.threshold,
+                               log=self.parameter == "youngs_modulus_Pa")
+
+    @property
+    def largest_difference(self) -> float:
+        """The largest ``|n_large/n_linear − 1|`` over the converged values (-)."""
+        d = np.abs(self.relative_difference)
+        return float(np.nanmax(d)) if np.any(np.isfinite(d)) else float("nan")
+
+
+def first_exceeding(x: np.ndarray, d: np.ndarray, threshold: float,
+                    log: bool = False) -> float | None:
+    """The first ``x`` (in array order) where ``|d|`` exceeds ``threshold``, interpolated
+    between that value and the previous finite one (in ``log x`` when ``log``); the value
+    itself when it is the first finite one; None when ``|d|`` stays at or below it."""
+    prev: int | None = None
+    for i in range(len(x)):
+        if not np.isfinite(d[i]):
+            continue
+        if abs(d[i]) > threshold:
+            if prev is None:
+                return float(x[i])
+            a, b = abs(d[prev]), abs(d[i])
+            t = (threshold - a) / (b - a)
+            if log:
+                return float(np.exp(np.log(x[prev]) + t * (np.log(x[i]) - np.log(x[prev]))))
+            return float(x[prev] + t * (x[i] - x[prev]))
+        prev = i
+    return None
+
+
+def _narrowing(sol: CoupledSolution) -> float:
+    return 1.0 - sol.constriction_height_m / sol.constriction_height_rest_m
+
+
+def solid_model_comparison(runs: dict[str, CaseRun], settings: ReproduceSettings,
+                           progress: Callable[[str], None]) -> list[SolidModelComparison]:
+    """Every Bernoulli case's Δp sweep again with the large-deformation solid, and the in-vitro
+    case at Table 1's Δp over ``settings.large_deformation_moduli_Pa`` with both solids."""
+    model = settings.large_deformation_model
+    out: list[SolidModelComparison] = []
+    for label, run in runs.items():
+        if run.config.fluid.model != "bernoulli":
+            continue
+        progress(f"{label}: sweep with the {model} solid")
+        data = run.config.model_dump()
+        data["material"]["model"] = model
+        large = build_case(config_from_dict(data)).sweep(run.sweep.column("pressure_drop_Pa"))
+        out.append(SolidModelComparison(
+            label, "pressure_drop_Pa", model, run.sweep.column("pressure_drop_Pa"),
+            1.0 - run.sweep.column("constriction_height_ratio"),
+            1.0 - large.column("constriction_height_ratio"),
+            [p.outcome for p in run.sweep.points], [p.outcome for p in large.points],
+            settings.parting_threshold,
+            {"youngs_modulus_Pa": run.config.material.youngs_modulus_Pa}))
+        if run.config.case != "invitro" or not settings.large_deformation_moduli_Pa:
+            continue
+        progress(f"{label}: both solids over E at Table 1")
+        moduli = np.asarray(settings.large_deformation_moduli_Pa, dtype=float)
+        n = {"linear": np.full(moduli.size, np.nan), model: np.full(moduli.size, np.nan)}
+        outcomes: dict[str, list[str]] = {"linear": [], model: []}
+        for i, e in enumerate(moduli):
+            for m in n:
+                d = run.config.model_dump()
+                d["material"].update(model=m, youngs_modulus_Pa=float(e))
+                try:
+                    n[m][i] = _narrowing(build_case(config_from_dict(d)).solve())
+                    outcomes[m].append("converged")
+                except CouplingError as err:
+                    outcomes[m].append(err.outcome)
+        out.append(SolidModelComparison(
+            label, "youngs_modulus_Pa", model, moduli, n["linear"], n[model],
+            outcomes["linear"], outcomes[model], settings.parting_threshold,
+            {"pressure_drop_Pa": run.config.fluid.pressure_drop_Pa}))
+    return out

@@ -7,12 +7,16 @@ slope of φ against Δp normalised by the rigid wall's, flow limitation sets in 
 312 Pa, reaches its plateau (slope < 0.1) at 561 Pa, and φ peaks at 650 Pa and falls beyond.
 
 The model here is the paper's: linear elasticity and the first-order gap ``d = u_y − y′u_x``.
-At this softness the wall moves by a sizeable fraction of the gap, outside the range of both
-(docs/assumptions.md); take the curve as the linear model's answer, not the tube's.
+At this softness the wall moves by a sizeable fraction of the gap, outside the range of the
+first-order gap (docs/assumptions.md). The same tube measured on its exact deformed surface
+(``wall.geometry = "exact"``, the default) has no peak: flow limitation only begins (onset at
+404 Pa, smallest normalised slope 0.31 up to 900 Pa). The peak belongs to the first-order
+gap, not to the tube.
 
-Run:  python examples/ex02_flow_limitation_soft_tube.py   (1.6 s: median of 3, 2 cores, warm)
+Run:  python examples/ex02_flow_limitation_soft_tube.py   (1.7 s: median of 3, 2 cores, warm)
 
-Module-level results: ``curve`` (SweepResult), ``limitation`` (dict).
+Module-level results: ``curve`` and ``limitation`` (the paper's model), ``curve_exact`` and
+``limitation_exact`` (the exact wall).
 """
 
 from __future__ import annotations
@@ -34,6 +38,11 @@ case = af.build_case(config)
 curve = case.sweep(PRESSURE_DROPS_PA)
 limitation = curve.flow_limitation()
 
+exact = config_from_dict({"mesh": MESH, "material": {"youngs_modulus_Pa": YOUNGS_MODULUS_PA},
+                          "coupling": {"strategy": "newton"}})  # wall.geometry = "exact"
+curve_exact = af.build_case(exact).sweep(PRESSURE_DROPS_PA)
+limitation_exact = curve_exact.flow_limitation()
+
 
 def visualize() -> None:
     """Write the flow-rate and constriction-height curves next to this script."""
@@ -52,5 +61,6 @@ if __name__ == "__main__":
             else float("nan")
         print(f"Δp = {p.pressure_drop_Pa:6.1f} Pa  {p.outcome:9s}  h_c/h_c,rest = {ratio:.4f}  "
               f"φ = {p.flow_rate_m3_s * 1e3:.4f} L/s (rigid {p.flow_rate_rigid_m3_s * 1e3:.4f})")
-    print("flow limitation:", limitation)
+    print("flow limitation (first-order gap):", limitation)
+    print("flow limitation (exact wall):", limitation_exact)
     visualize()

@@ -40,6 +40,12 @@ def test_ex02_flow_limitation_soft_tube() -> None:
     at_600 = list(mod.curve.column("pressure_drop_Pa")).index(600.0)
     narrowing = 1 - mod.curve.column("constriction_height_ratio")[at_600]
     assert narrowing == pytest.approx(0.32, abs=0.005)  # the docstring's 32 % (0.319 measured)
+    # the exact wall: no peak, flow limitation only begins (onset 404 Pa, slope ≥ 0.31)
+    exact = mod.limitation_exact
+    assert all(p.converged for p in mod.curve_exact.points)
+    assert exact["verdict"] == "flow limitation begins" and exact["interior"] is False
+    assert exact["onset_Pa"] == pytest.approx(404.0, abs=2.0)
+    assert exact["min_normalised_slope"] == pytest.approx(0.31, abs=0.01)
 
 
 @pytest.mark.slow

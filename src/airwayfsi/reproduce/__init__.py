@@ -168,7 +168,8 @@ def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]], tmp: Path,
              "narrowing_linear": c.narrowing_linear, "narrowing_large": c.narrowing_large,
              "relative_difference": c.relative_difference, "threshold": c.threshold,
              "parting": c.parting} for c in solids]), tmp / "solid_models.png")
-        figs.append(("solid_models.png", "The paper's linear solid against the "
-                     f"{MATERIAL_NAMES.get(solids[0].model, solids[0].model)} solid: narrowing (top) and relative difference "
-                     "(bottom, parting threshold dotted)"))
+        name = MATERIAL_NAMES.get(solids[0].model, solids[0].model)
+        figs.append(("solid_models.png", f"The paper's linear solid against the {name} solid: "
+                     "narrowing (top) and relative difference (bottom, parting threshold "
+                     "dotted)"))
     return figs

@@ -215,3 +215,32 @@ def test_first_order_and_exact_walls_differ_at_second_order() -> None:
     slope = np.polyfit(np.log(narrow), np.log(diff), 1)[0]
     assert slope == pytest.approx(2.0, abs=0.15)
     assert diff[0] < 2e-3 * narrow[0]
+
+
+def test_a_point_across_a_polyline_wall_has_a_negative_gap() -> None:
+    """The gap to a curved opposite wall is signed, so a crossing is seen as closure (an
+    unsigned distance would call a crossed wall open)."""
+    wall = PolylineWall(np.array([[0.0, 1.0, 2.0], [1.0, 1.2, 1.0]]))  # left of it: above
+    pts = np.array([[0.5, 0.5, 1.5], [2.0, 0.5, 1.0]])
+    h, _, e, _ = wall.gap(pts)
+    assert h[0] > 0 and h[1] < 0 and h[2] < 0
+    flipped = PolylineWall(wall.points_m, side=-1.0)
+    np.testing.assert_allclose(flipped.gap(pts)[0], -h)
+    # the direction (q − P)/h points towards the wall from the airway side: it flips with it
+    np.testing.assert_allclose(e, flipped.gap(pts)[2] * -1)
+
+
+def test_the_palate_sees_its_pharyngeal_wall_from_the_airway_side() -> None:
+    case = af.build_case(config_from_dict({"case": "palate", "mesh": {
+        "size_min_m": 8e-4, "size_max_m": 1.5e-3}}))
+    z = np.zeros(case.wall.state_size)
+    assert np.all(case.wall.channel(z).h_m > 0)
+    # move the chain's nodes across the pharyngeal wall: the gap turns negative
+    _, q = case.wall.interface(z)
+    pts, _ = case.wall.interface(z)
+    shift = 1.5 * (q - pts)
+    n = case.wall.n_nodes
+    z_cross = np.zeros(2 * n)
+    z_cross[case.wall.stations] = shift[0]
+    z_cross[n + case.wall.stations] = shift[1]
+    assert np.all(case.wall.channel(z_cross).h_m < 0)

@@ -75,13 +75,16 @@ def test_sweep_shows_flow_limitation(coarse_case: af.Case) -> None:
 
 
 def test_soft_wall_reports_closure_not_a_state() -> None:
-    """The paper's first-order model closes the gap at E = 2 kPa, 600 Pa."""
-    cfg = config_from_dict({"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3},
-                            "material": {"youngs_modulus_Pa": 2e3},
-                            "wall": {"geometry": "linearised"}})
-    case = af.build_case(cfg)
-    with pytest.raises(af.ClosureError):
+    """The paper's first-order model at E = 1 kPa, 600 Pa: the (safe) iterations drive the gap
+    to zero and closure is reported, not a state. At E = 2 kPa, which overshooting iterates used
+    to report as closed, the steady state is open (h_c = 0.5008 mm; the same as 1 kPa at 300
+    Pa, tests/test_safe_iterations.py)."""
+    base = {"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}, "wall": {"geometry": "linearised"}}
+    case = af.build_case(config_from_dict({**base, "material": {"youngs_modulus_Pa": 1e3}}))
+    with pytest.raises(af.ClosureError, match="drive the gap to zero"):
         case.solve(600.0)
+    open_ = af.build_case(config_from_dict({**base, "material": {"youngs_modulus_Pa": 2e3}}))
+    assert open_.solve(600.0).constriction_height_m == pytest.approx(0.5008e-3, rel=1e-3)
 
 
 @pytest.mark.parametrize("geometry", ["exact", "linearised"])

@@ -261,7 +261,9 @@ def tomllike(text: str) -> dict[str, dict[str, float]]:
 
 
 def test_sweep_exit_status_counts_the_failed_points(tmp_path: Path, case_file: Path) -> None:
-    soft = ["--set", "material.youngs_modulus_Pa=1e3", "--set", 'wall.geometry="linearised"']
+    # E = 500 Pa: open at 10 and 107 Pa, not converged at 203 Pa, the gap driven to zero at
+    # 300 Pa and above (safe iterations: no overshooting iterate is taken for closure)
+    soft = ["--set", "material.youngs_modulus_Pa=5e2", "--set", 'wall.geometry="linearised"']
     some = cli("sweep", str(case_file), *soft, "--dp-min", "10", "--dp-max", "300",
                "--points", "4", "--out", str(tmp_path / "some"))
     assert some.returncode == 4, some.stdout + some.stderr

@@ -15,7 +15,7 @@ from airwayfsi.config import config_from_dict
 from airwayfsi.studies import grid_points, parameter_study
 
 BASE = config_from_dict({"mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}})
-GRID = {"material.youngs_modulus_Pa": [1e3, 5e4, 8e5], "geometry.gap_m": [0.8e-3, 1.1e-3]}
+GRID = {"material.youngs_modulus_Pa": [3e2, 5e4, 8e5], "geometry.gap_m": [0.8e-3, 1.1e-3]}
 
 
 def test_grid_order_and_validation() -> None:
@@ -36,7 +36,7 @@ def test_serial_and_dask_give_the_same_points() -> None:
         if a.outcome == "converged":
             assert a.results["constriction_height_m"] == b.results["constriction_height_m"]
     outcomes = [p.outcome for p in serial.points]
-    # E = 1 kPa closes the channel at 600 Pa: recorded, and the study went on
+    # at E = 300 Pa the iterations drive the gap to zero at 600 Pa: recorded, the study goes on
     assert outcomes[:2] == ["closure", "closure"] and outcomes[2:] == ["converged"] * 4
     ratio = np.array(serial.columns()["constriction_height_ratio"][2:])
     assert np.all(ratio < 1) and ratio[0] < ratio[2]  # softer narrows more

@@ -190,6 +190,13 @@ class CouplingConfig(_Section):
     tolerance_flow_rate: float = Field(1e-12, gt=0, le=1e-3,
                                        description="Relative change of the flow rate.")
     max_iterations: int = Field(200, ge=1, le=100000, description="Iteration limit.")
+    gap_keep_fraction: float = Field(
+        0.5, gt=0, lt=1, description="Safe steps: an iterate or predictor may narrow the "
+        "smallest gap to no less than this fraction of the current one (its step is halved "
+        "until it does), so no iterate crosses the opposite wall (-).")
+    closure_gap_fraction: float = Field(
+        1e-3, gt=0, lt=0.5, description="Closure is reported when the iterations drive the "
+        "smallest gap below this fraction of the rest constriction height (-).")
     operator: Literal["auto", "compliance", "direct"] = Field(
         "auto", description="Wall operator: a dense compliance matrix built once (one solve per "
         "fluid-grid node), a sparse solve per iteration, or auto (compliance for sweeps).")
@@ -199,6 +206,13 @@ class CouplingConfig(_Section):
                         "of mesh, material and boundary conditions, and reuse them.")
     cache_dir: str = Field("", description="Cache directory; empty: $AIRWAYFSI_CACHE_DIR, else "
                            "$XDG_CACHE_HOME/airwayfsi, else ~/.cache/airwayfsi.")
+
+    @model_validator(mode="after")
+    def _fractions(self) -> CouplingConfig:
+        if self.closure_gap_fraction >= self.gap_keep_fraction:
+            raise ValueError(f"closure_gap_fraction ({self.closure_gap_fraction}) must be < "
+                             f"gap_keep_fraction ({self.gap_keep_fraction})")
+        return self
 
     @model_validator(mode="after")
     def _newton(self) -> CouplingConfig:

@@ -44,7 +44,7 @@ differences; the force against the closed-form resultant of a uniform pressure.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -109,17 +109,28 @@ class FlatWall:
 
 @dataclass(frozen=True)
 class PolylineWall:
-    """A rigid opposite wall given as an open polyline (2, m) in m."""
+    """A rigid opposite wall given as an open polyline (2, m) in m.
+
+    The gap is the *signed* distance to the closest point: positive on the airway's side
+    (``side`` = +1: left of the polyline's direction; −1: right), negative for a point that
+    has crossed the wall, so that a crossing is seen as closure.
+    """
 
     points_m: FloatArray
+    side: float = 1.0
 
     def gap(self, points: FloatArray
             ) -> tuple[FloatArray, FloatArray, FloatArray, np.ndarray]:
         """``(h (k,), closest points (2, k), unit directions from the points (2, k), slides
-        (k,))``: ``slides`` is False where the closest point is a vertex of the polyline
-        (it stays there as the point moves)."""
-        q, h, _, t = closest_points(points, self.points_m)
-        e = (q - points) / np.where(h > 0, h, 1.0)
+        (k,))``: ``h`` signed (class docstring), the directions ``(q − P)/h`` (towards the
+        wall on the airway's side); ``slides`` is False where the closest point is a vertex of
+        the polyline (it stays there as the point moves)."""
+        q, dist, seg, t = closest_points(points, self.points_m)
+        tangent = np.diff(self.points_m, axis=1)[:, seg]
+        r = points - q
+        cross = tangent[0] * r[1] - tangent[1] * r[0]
+        h = np.where(cross * self.side < 0, -dist, dist)
+        e = (q - points) / np.where(h != 0, h, 1.0)
         return h, q, e, (t > 0.0) & (t < 1.0)
 
 
@@ -172,6 +183,11 @@ class DeformedInterface:
                                        shape=(n_c, self.stations.size))
         self._cache: tuple[bytes, _Geometry] | None = None
         rest = self._geometry(np.zeros(2 * n_c))
+        if isinstance(opposite, PolylineWall) and np.median(rest.h) < 0:
+            # the airway lies on the other side of the polyline's direction
+            self.opposite = replace(opposite, side=-opposite.side)
+            self._cache = None
+            rest = self._geometry(np.zeros(2 * n_c))
         if np.any(rest.h <= 0):
             raise GeometryError(f"the opposite wall touches or crosses {boundary!r} at rest")
         if np.any(np.diff(rest.s) <= 0):
@@ -375,7 +391,7 @@ class ExactFEWall(LinearFEWall, DeformedInterface):
         k = min(mid // 2, self.chain.facets.size - 1)
         p3 = x[:, 2 * k:2 * k + 3]
         tangent = p3 @ _shape(np.array([0.5]))[1][:, 0]
-        e = opposite.gap(p3[:, 1:2])[2]
+        e = self.opposite.gap(p3[:, 1:2])[2]
         self._sign = 1.0 if tangent[1] * e[0, 0] - tangent[0] * e[1, 0] > 0 else -1.0
         self.operator = operator
         self.solves = 0

@@ -16,8 +16,17 @@ is ``z = z̃`` with the fluid solved on it, so the reported constriction height,
 flow rate belong to one consistent wall shape. The recorded flow-rate residuals are the
 change between successive iterates while the wall still moves, and that final check after.
 
-A solve that does not converge raises :class:`ConvergenceError` with the residual history; a gap
-that closes (h ≤ 0 somewhere) raises :class:`ClosureError`. Neither returns a state.
+**Safe steps.** No iterate may cross the opposite wall: a proposed iterate (a strategy's step,
+or the starting state a sweep extrapolates) whose smallest gap is below ``gap_keep_fraction``
+(0.5) of the current iterate's is pulled back along its step, ``z_k + α (z_{k+1} − z_k)`` with
+α halved until it is not (the fraction-to-the-boundary rule of interior-point methods); the
+strategy is told the step it really took. An overshooting iterate is therefore never mistaken
+for closure. Closure is reported (:class:`ClosureError`) only when the iterations keep driving
+the gap down, to below ``closure_gap_fraction`` of the rest constriction height: there is no
+open steady state for them to reach, and contact is not modelled.
+
+A solve that does not converge raises :class:`ConvergenceError` with the residual history.
+Neither error returns a state.
 """
 
 from __future__ import annotations
@@ -63,12 +72,24 @@ class CouplingSettings:
         Iterations allowed before :class:`ConvergenceError`.
     absolute_displacement_m : float
         Floor (m) under ``‖d‖`` in the relative residual, for loads that barely move the wall.
+    gap_keep_fraction : float
+        A step may narrow the smallest gap to no less than this fraction of the current one
+        (0 < · < 1; dimensionless).
+    closure_gap_fraction : float
+        Closure is reported when a (safe) iterate's smallest gap falls below this fraction of
+        the rest constriction height (0 < · < gap_keep_fraction).
+    max_step_halvings : int
+        Halvings of a step allowed to keep the gap open (the step is then ``2^-n`` of the
+        proposal; beyond, closure is reported).
     """
 
     tolerance_displacement: float = 1e-9
     tolerance_flow_rate: float = 1e-12
     max_iterations: int = 200
     absolute_displacement_m: float = 1e-18
+    gap_keep_fraction: float = 0.5
+    closure_gap_fraction: float = 1e-3
+    max_step_halvings: int = 40
 
     def __post_init__(self) -> None:
         if not 0 < self.tolerance_displacement < 1:
@@ -77,6 +98,12 @@ class CouplingSettings:
             raise ValueError("tolerance_flow_rate must be in (0, 1)")
         if self.max_iterations < 1:
             raise ValueError("max_iterations must be >= 1")
+        if not 0 < self.gap_keep_fraction < 1:
+            raise ValueError("gap_keep_fraction must be in (0, 1)")
+        if not 0 < self.closure_gap_fraction < self.gap_keep_fraction:
+            raise ValueError("closure_gap_fraction must be in (0, gap_keep_fraction)")
+        if self.max_step_halvings < 1:
+            raise ValueError("max_step_halvings must be >= 1")
 
 
 @dataclass(frozen=True)
@@ -136,7 +163,8 @@ class CoupledSolution:
 
 def _open_channel(wall: Wall, state: FloatArray, pressure_drop_Pa: float, k: int,
                   residuals: list[float]) -> Channel:
-    """``wall.channel(state)``, or :class:`ClosureError` where its gap is ≤ 0."""
+    """``wall.channel(state)``, or :class:`ClosureError` where its gap is ≤ 0 (a safe
+    iteration never produces one; a wall whose response alone closes the gap does)."""
     ch = wall.channel(state)
     if np.any(ch.h_m <= 0):
         i = int(np.argmin(ch.h_m))
@@ -145,6 +173,32 @@ def _open_channel(wall: Wall, state: FloatArray, pressure_drop_Pa: float, k: int
             f"at x = {ch.x_m[i]:.6g} m (gap {ch.h_m[i]:.3g} m) in iteration {k}; contact is "
             "not modelled", pressure_drop_Pa, k, residuals, float(ch.x_m[i]))
     return ch
+
+
+def _smallest_gap(wall: Wall, state: FloatArray) -> tuple[float, float]:
+    """``(min h, x at the minimum)`` (m) of the channel the state gives."""
+    ch = wall.channel(state)
+    i = int(np.argmin(ch.h_m))
+    return float(ch.h_m[i]), float(ch.x_m[i])
+
+
+def safe_step(wall: Wall, current: FloatArray, proposed: FloatArray, keep: float,
+              max_halvings: int) -> tuple[FloatArray, float]:
+    """Pull ``proposed`` back along its step until its smallest gap is at least ``keep`` × the
+    current one: ``current + α (proposed − current)`` with ``α = 2^-n`` the largest that does.
+
+    Returns ``(state, α)``; ``α = 0`` (the state ``current``) when ``max_halvings`` halvings do
+    not suffice, which the caller reports.
+    """
+    floor = keep * _smallest_gap(wall, current)[0]
+    step = proposed - current
+    alpha = 1.0
+    for _ in range(max_halvings + 1):
+        trial = current + alpha * step
+        if _smallest_gap(wall, trial)[0] >= floor:
+            return trial, alpha
+        alpha *= 0.5
+    return current.copy(), 0.0
 
 
 def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
@@ -224,8 +278,13 @@ def solve_coupled(
     rest = wall.channel(zero)
     rigid = _fluid(fluid, rest, pressure_drop_Pa, outlet_pressure_Pa, 0, [])
     x_rest, h_rest_c = wall.constriction(zero)
-    z = (zero.copy() if initial_displacement_m is None
-         else np.array(initial_displacement_m, dtype=float, copy=True))
+    z = zero.copy()
+    if initial_displacement_m is not None:
+        z = np.array(initial_displacement_m, dtype=float, copy=True)
+        if _smallest_gap(wall, z)[0] < settings.closure_gap_fraction * h_rest_c:
+            # a starting guess that (nearly) closes the gap is a step from rest like any other
+            z, _ = safe_step(wall, zero, z, settings.gap_keep_fraction,
+                             settings.max_step_halvings)
     residuals: list[float] = []
     phi_residuals: list[float] = []
     phi_prev: float | None = None
@@ -256,11 +315,27 @@ def solve_coupled(
         else:
             phi_residuals.append(_relative_change(phi, phi_prev))
         phi_prev = phi
-        z = relax.update(z, r, partial(_jacobian_at, wall, fluid, z, pressure_drop_Pa,
-                                       outlet_pressure_Pa))
+        proposed = relax.update(z, r, partial(_jacobian_at, wall, fluid, z, pressure_drop_Pa,
+                                              outlet_pressure_Pa))
+        z_next, alpha = safe_step(wall, z, proposed, settings.gap_keep_fraction,
+                                  settings.max_step_halvings)
+        if alpha < 1.0:
+            relax.step_taken(alpha)
+        h_min, x_min = _smallest_gap(wall, z_next)
+        if alpha == 0.0 or h_min < settings.closure_gap_fraction * h_rest_c:
+            raise ClosureError(
+                f"closure at Δp = {pressure_drop_Pa:.6g} Pa: the iterations drive the gap to "
+                f"zero at x = {x_min:.6g} m (smallest gap {h_min:.3g} m, below "
+                f"{settings.closure_gap_fraction:g} of the rest constriction height "
+                f"{h_rest_c:.3g} m, after {k} iterations with steps limited to keep "
+                f"{settings.gap_keep_fraction:g} of the gap): no open steady state; contact is "
+                "not modelled", pressure_drop_Pa, k, residuals, x_min)
+        z = z_next
+    h_min, x_min = _smallest_gap(wall, z)
     raise ConvergenceError(
         f"coupling did not converge at Δp = {pressure_drop_Pa:.6g} Pa in "
         f"{settings.max_iterations} iterations: relative displacement change {residuals[-1]:.3g} "
         f"(tolerance {settings.tolerance_displacement:.3g}), flow-rate change "
-        f"{phi_residuals[-1]:.3g} (tolerance {settings.tolerance_flow_rate:.3g})",
-        pressure_drop_Pa, settings.max_iterations, residuals)
+        f"{phi_residuals[-1]:.3g} (tolerance {settings.tolerance_flow_rate:.3g}); smallest gap "
+        f"{h_min:.3g} m ({100 * h_min / h_rest_c:.3g} % of the rest constriction height) at "
+        f"x = {x_min:.6g} m", pressure_drop_Pa, settings.max_iterations, residuals)

@@ -43,6 +43,10 @@ class Relaxation(Protocol):
         """
         ...
 
+    def step_taken(self, fraction: float) -> None:
+        """The caller took ``fraction`` (0 ≤ · < 1) of the last step (to keep the gap open)."""
+        ...
+
 
 @dataclass
 class ConstantRelaxation:
@@ -57,6 +61,9 @@ class ConstantRelaxation:
 
     def reset(self) -> None:
         """Nothing to forget."""
+
+    def step_taken(self, fraction: float) -> None:
+        """Nothing to adjust: the next step is ω r again."""
 
     def update(self, d: FloatArray, r: FloatArray,
                jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
@@ -100,6 +107,10 @@ class AitkenRelaxation:
                 self._omega = float(np.clip(omega, -self.omega_max, self.omega_max))
         self._r_prev = r.copy()
         return d + self._omega * r
+
+    def step_taken(self, fraction: float) -> None:
+        """The step taken was ``fraction·ω r``: Aitken's next factor builds on that."""
+        self._omega *= fraction
 
 
 @dataclass
@@ -171,7 +182,7 @@ class IQNILS:
             return d + self.omega0 * r
         v = np.column_stack(v_cols)
         w = np.column_stack(w_cols)
-        keep = np.arange(v.shape[1])
+        keep = np.arange(min(v.shape[1], v.shape[0]))  # at most as many columns as unknowns
         while True:
             q, rr = np.linalg.qr(v[:, keep])
             diag = np.abs(np.diag(rr))
@@ -183,6 +194,9 @@ class IQNILS:
                 return d + self.omega0 * r
         alpha = np.linalg.solve(rr, -(q.T @ r))
         return d_tilde + w[:, keep] @ alpha
+
+    def step_taken(self, fraction: float) -> None:
+        """Nothing to adjust: the columns are differences of what was really computed."""
 
 
 @dataclass
@@ -225,6 +239,10 @@ class NewtonStrategy:
                 self._jac += np.outer(dr - self._jac @ dd, dd) / denom
         self._prev = (d.copy(), r.copy())
         return d - np.linalg.solve(self._jac, r)
+
+    def step_taken(self, fraction: float) -> None:
+        """Nothing to adjust: Broyden's update uses the iterates really taken (a damped
+        Newton step)."""
 
 
 STRATEGIES = ("aitken", "constant", "iqn-ils", "newton")

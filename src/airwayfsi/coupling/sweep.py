@@ -1,10 +1,12 @@
 """Pressure sweeps: the same case at a range of Δp, each point started from a predictor.
 
 Points run in order of increasing Δp. The first starts from the rigid shape; the next ones from
-a secant extrapolation of the last two converged gap reductions (``d`` grows roughly linearly
-with Δp). A point that does not converge is retried in smaller steps (2, 4, then 8
-intermediate Δp values from the last converged point); a point that still fails, or closes the
-channel, is recorded with its reason and the sweep goes on from the last converged state.
+a secant extrapolation of the last two converged states (``d`` grows roughly linearly with Δp),
+pulled back along the extrapolation so that it keeps half of the last state's smallest gap (a
+predictor never crosses the opposite wall). A point that does not converge is retried in
+smaller steps (2, 4, then 8 intermediate Δp values from the last converged point); a point that
+still fails, or closes the channel, is recorded with its reason and the sweep goes on from the
+last converged state.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 from .._types import FloatArray
 from ..errors import ClosureError, CouplingError, SolveError
 from ..fluid.base import FluidModel
-from .iteration import CoupledSolution, CouplingSettings, solve_coupled
+from .iteration import CoupledSolution, CouplingSettings, safe_step, solve_coupled
 from .relaxation import Relaxation
 from .walls import Wall
 
@@ -225,14 +227,20 @@ def sweep(
     rest = wall.channel(zero)
     _, h_rest_c = wall.constriction(zero)
 
+    safety = settings or CouplingSettings()
+
     def predictor(dp: float) -> FloatArray | None:
         if len(history) >= 2:
             (p0, d0), (p1, d1) = history[-2], history[-1]
-            return d1 + (d1 - d0) * (dp - p1) / (p1 - p0) if p1 != p0 else d1
-        if len(history) == 1:
+            guess = d1 + (d1 - d0) * (dp - p1) / (p1 - p0) if p1 != p0 else d1
+        elif len(history) == 1:
             p1, d1 = history[-1]
-            return d1 * (dp / p1) if p1 > 0 else d1
-        return None
+            guess = d1 * (dp / p1) if p1 > 0 else d1
+        else:
+            return None
+        # an extrapolation is a step from the last state: it may not cross the opposite wall
+        return safe_step(wall, d1, guess, safety.gap_keep_fraction,
+                         safety.max_step_halvings)[0]
 
     def attempt(dp: float) -> CoupledSolution:
         relaxation = relaxation_factory() if relaxation_factory else None

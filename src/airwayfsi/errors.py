@@ -90,6 +90,16 @@ class SolidSolveError(SolveError):
     """A nonlinear solid that did not reach equilibrium (never an unconverged state)."""
 
 
+class ContactError(SolidSolveError):
+    """A contact problem that was not solved: the active set kept changing, or the result
+    violates the Signorini conditions beyond the tolerance."""
+
+
+class PcritError(SolveError):
+    """A closing-pressure search that failed: no closure in the range tried (named in the
+    message), or a state on the way that did not converge."""
+
+
 class LoadStepError(SolidSolveError):
     """Load stepping of a nonlinear solid failed: a step that did not converge after the
     allowed halvings.

@@ -30,12 +30,14 @@ from ..coupling import (
     Branch,
     CoupledSolution,
     CouplingSettings,
+    PassivePcrit,
     Relaxation,
     SolidWall,
     SweepPoint,
     SweepResult,
     WallProblem,
     make_relaxation,
+    passive_pcrit,
     solve_coupled,
     sweep,
     trace_branch,
@@ -86,7 +88,9 @@ def coupling_settings(c: CouplingConfig) -> CouplingSettings:
     """Tolerances and iteration limit of a ``[coupling]`` section."""
     return CouplingSettings(tolerance_displacement=c.tolerance_displacement,
                             tolerance_flow_rate=c.tolerance_flow_rate,
-                            max_iterations=c.max_iterations)
+                            max_iterations=c.max_iterations,
+                            gap_keep_fraction=c.gap_keep_fraction,
+                            closure_gap_fraction=c.closure_gap_fraction)
 
 
 def make_cache(c: CouplingConfig) -> OperatorCache | None:
@@ -263,6 +267,13 @@ class Case:
                             displacement_scale_m=d_scale,
                             pressure_scale_Pa=max(start.pressure_drop_Pa, 1.0),
                             stop_below_Pa=stop_below_Pa)
+
+    def passive_pcrit(self, lowest_Pa: float = -1e5) -> PassivePcrit:
+        """The passive critical closing pressure (Pa, gauge): the uniform intraluminal
+        pressure, no flow, at which the lumen closes (the other faces at their reference
+        pressure); see :mod:`airwayfsi.coupling.pcrit`. :class:`~airwayfsi.coupling.PcritError`
+        names the range searched when it does not close there."""
+        return passive_pcrit(self.wall, lowest_Pa)
 
     def solid_state(self, solution: CoupledSolution) -> SolidState:
         """Full displacement and solid-pressure fields of a converged solution."""

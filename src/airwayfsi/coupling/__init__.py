@@ -19,7 +19,8 @@ from .continuation import Branch, SofteningWinklerProblem, WallProblem, trace_br
 from .curved_wall import CurvedWall
 from .exact_wall import DeformedInterface, ExactFEWall, FlatWall, PolylineWall
 from .hyperelastic_wall import HyperelasticWall
-from .iteration import CoupledSolution, CouplingSettings, solve_coupled
+from .iteration import CoupledSolution, CouplingSettings, safe_step, solve_coupled
+from .pcrit import PassivePcrit, PcritError, passive_pcrit, uniform_pressure_state
 from .relaxation import AitkenRelaxation, ConstantRelaxation, Relaxation, make_relaxation
 from .sweep import SweepPoint, SweepResult, pressure_range, sweep
 from .walls import FEWall, GapWall, LinearFEWall, SolidWall, Wall, WinklerWall
@@ -53,6 +54,11 @@ __all__ = [
     "WinklerWall",
     "make_relaxation",
     "pressure_range",
+    "PassivePcrit",
+    "PcritError",
+    "passive_pcrit",
+    "safe_step",
+    "uniform_pressure_state",
     "solve_coupled",
     "sweep",
     "trace_branch",

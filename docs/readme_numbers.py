@@ -167,6 +167,10 @@ def palate(values: dict[str, str]) -> None:
     nh = af.build_case(config_from_dict({"case": "palate", "material": {"model": "neo-hookean"},
                                          "coupling": {"strategy": "iqn-ils"}})).solve()
     values["palate_neohookean_narrowing_pct"] = sig(100 * narrowing(nh), 3)
+    values["palate_passive_pcrit_Pa"] = f"{case.passive_pcrit().pressure_Pa:.0f}"
+    first = af.build_case(config_from_dict({"case": "palate",
+                                            "wall": {"geometry": "linearised"}}))
+    values["palate_passive_pcrit_linearised_Pa"] = f"{first.passive_pcrit().pressure_Pa:.0f}"
     check = case.report(sol, case.solid_state(sol))["small_deformation"]
     values["palate_max_displacement_mm"] = sig(check["max_displacement_m"] * 1e3, 2)
     values["palate_displacement_ratio"] = f"{check['max_displacement_over_thickness']:.2f}"

@@ -71,3 +71,35 @@ def test_a_lumen_that_does_not_close_names_the_range() -> None:
         case.passive_pcrit()
     with pytest.raises(ValueError, match="lowest_Pa"):
         case.passive_pcrit(lowest_Pa=0.0)
+
+
+def test_the_command_line_writes_the_passive_pcrit(tmp_path: Path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from airwayfsi.cli import app
+
+    runner = CliRunner()
+    case = tmp_path / "palate.toml"
+    assert runner.invoke(app, ["init", "palate", "--out", str(case)]).exit_code == 0
+    coarse = ["--set", "mesh.size_min_m=8e-4", "--set", "mesh.size_max_m=1.5e-3"]
+    out = tmp_path / "res"
+    r = runner.invoke(app, ["pcrit", str(case), "--out", str(out), "--points", "5", *coarse])
+    assert r.exit_code == 0, r.output
+    summary = json.loads((out / "summary.json").read_text())
+    api = af.build_case(config_from_dict({"case": "palate", "mesh": {
+        "size_min_m": 8e-4, "size_max_m": 1.5e-3}})).passive_pcrit()
+    assert summary["passive_pcrit_Pa"] == pytest.approx(api.pressure_Pa, rel=1e-12)
+    assert (out / "passive_pcrit.png").is_file() and (out / "config.json").is_file()
+    rows = (out / "passive_curve.csv").read_text().splitlines()
+    assert rows[0] == "intraluminal_pressure_Pa,smallest_gap_m,closed" and len(rows) == 6
+    # the in-vitro cylinder does not close: exit 3, the range named, nothing written
+    vitro = tmp_path / "iv.toml"
+    assert runner.invoke(app, ["init", "invitro", "--out", str(vitro)]).exit_code == 0
+    r = runner.invoke(app, ["pcrit", str(vitro), "--out", str(tmp_path / "no"), "--set",
+                            "mesh.size_min_m=4e-4", "--set", "mesh.size_max_m=2e-3"])
+    assert r.exit_code == 3 and "down to -100000 Pa" in r.output
+    assert not (tmp_path / "no").exists()
+    r = runner.invoke(app, ["pcrit", str(vitro), "--lowest", "10", "--out", str(tmp_path / "x")])
+    assert r.exit_code == 2 and "--lowest" in r.output

@@ -489,6 +489,47 @@ def study(
 
 
 @app.command()
+def pcrit(
+    config: Annotated[Path, typer.Argument(help="Case file (TOML).")],
+    out: OutOption = Path("results/pcrit"),
+    set_: SetOption = None,
+    lowest: Annotated[float, typer.Option(
+        "--lowest", help="Lowest intraluminal pressure searched (Pa, gauge, < 0).")] = -1e5,
+    points: Annotated[int, typer.Option(
+        "--points", min=3, max=1000, help="Points of the gap-pressure curve.")] = 21,
+    force: ForceOption = False,
+) -> None:
+    """The passive critical closing pressure: the uniform intraluminal pressure (no flow) at
+    which the lumen closes; summary.json, passive_curve.csv and passive_pcrit.png in OUT."""
+    import numpy as np
+
+    from .cases import build_case
+    from .coupling import passive_closing_curve
+    from .io import write_pcrit
+
+    if not lowest < 0:
+        _fail(f"--lowest must be < 0 Pa, got {lowest:g}")
+    cfg = _load(config, set_)
+    _check_out(out, [config], force)
+    with _guard():
+        with console.status("meshing, assembling and factorising the solid"):
+            case = build_case(cfg)
+        t0 = time.perf_counter()
+        result = case.passive_pcrit(lowest)
+        pressures = np.linspace(0.0, result.pressure_Pa, points)
+        gaps, closed = passive_closing_curve(case.wall, pressures)
+        seconds = time.perf_counter() - t0
+        write_pcrit(out, result, pressures, gaps, closed, cfg,
+                    {"timing_s": {**case.setup_seconds, "pcrit": seconds}},
+                    inputs=[config], force=force)
+    console.print(
+        f"passive Pcrit = {result.pressure_Pa:.6g} Pa (uniform intraluminal pressure, no "
+        f"flow): the lumen closes at x = {result.closure_x_m * 1e3:.4g} mm; smallest gap "
+        f"{result.gap_unloaded_m * 1e3:.4g} mm at 0 Pa")
+    console.print(f"results written to {out}")
+
+
+@app.command()
 def reproduce(
     out: OutOption = Path("results/reproduction"),
     quick: Annotated[bool, typer.Option(help="Coarse meshes and few points (a smoke test).")]

@@ -20,7 +20,13 @@ from .curved_wall import CurvedWall
 from .exact_wall import DeformedInterface, ExactFEWall, FlatWall, PolylineWall
 from .hyperelastic_wall import HyperelasticWall
 from .iteration import CoupledSolution, CouplingSettings, safe_step, solve_coupled
-from .pcrit import PassivePcrit, PcritError, passive_pcrit, uniform_pressure_state
+from .pcrit import (
+    PassivePcrit,
+    PcritError,
+    passive_closing_curve,
+    passive_pcrit,
+    uniform_pressure_state,
+)
 from .relaxation import AitkenRelaxation, ConstantRelaxation, Relaxation, make_relaxation
 from .sweep import SweepPoint, SweepResult, pressure_range, sweep
 from .walls import FEWall, GapWall, LinearFEWall, SolidWall, Wall, WinklerWall
@@ -56,6 +62,7 @@ __all__ = [
     "pressure_range",
     "PassivePcrit",
     "PcritError",
+    "passive_closing_curve",
     "passive_pcrit",
     "safe_step",
     "uniform_pressure_state",

@@ -180,3 +180,18 @@ def passive_pcrit(wall: Wall, lowest_Pa: float = -1e5, xtol_Pa: float = 1e-6,
         if h_b > h_open:
             p = p_open - h_open * (p_b - p_open) / (h_b - h_open)
     return PassivePcrit(p, x_p, h0, h_open, count)
+
+
+def passive_closing_curve(wall: Wall, pressures_Pa: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """The smallest gap (m) of the wall under each uniform intraluminal pressure (Pa), and
+    whether the lumen is closed there (then the gap is NaN): the curve behind a passive Pcrit.
+    """
+    gaps = np.full(len(pressures_Pa), np.nan)
+    closed = np.zeros(len(pressures_Pa), dtype=bool)
+    for i, p in enumerate(pressures_Pa):
+        z, shut = uniform_pressure_state(wall, float(p))
+        h = float(np.min(wall.channel(z).h_m))
+        closed[i] = shut or h <= 0
+        if not closed[i]:
+            gaps[i] = h
+    return gaps, closed

@@ -26,6 +26,7 @@ from .results import (
     write_files,
     write_fluid,
     write_json,
+    write_pcrit,
     write_run,
     write_sweep,
     write_vtu,
@@ -62,6 +63,7 @@ __all__ = [
     "write_json",
     "write_polyline_csv",
     "write_run",
+    "write_pcrit",
     "write_sweep",
     "write_vtu",
 ]

@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 from .. import plotting
 from .._version import __version__
 from ..config import Config
-from ..coupling import Branch, CoupledSolution, SweepResult
+from ..coupling import Branch, CoupledSolution, PassivePcrit, SweepResult
 from ..fluid.base import FluidSolution
 from ..fluid.rnsp import RNSPResult
 from ..solid import Solid, SolidState, max_displacement
@@ -309,4 +309,31 @@ def write_directory(out: str | Path, tables: dict[str, dict[str, Any]],
             write_csv(tmp / name, columns)
         for name, data in documents.items():
             write_json(tmp / name, data)
+    return Path(out)
+
+
+def write_pcrit(out: str | Path, pcrit: PassivePcrit, pressures_Pa: np.ndarray,
+                gaps_m: np.ndarray, closed: np.ndarray, config: Config,
+                extra: dict[str, Any] | None = None, inputs: Inputs = (),
+                force: bool = False) -> Path:
+    """Write a passive Pcrit: summary.json, config.json, passive_curve.csv (the smallest gap
+    against the uniform intraluminal pressure) and passive_pcrit.png."""
+    with atomic_directory(out, inputs, force) as tmp:
+        write_json(tmp / "summary.json", {
+            "passive_pcrit_Pa": pcrit.pressure_Pa,
+            "closure_x_m": pcrit.closure_x_m,
+            "gap_unloaded_m": pcrit.gap_unloaded_m,
+            "gap_before_closure_m": pcrit.gap_before_m,
+            "evaluations": pcrit.evaluations,
+            "definition": "uniform intraluminal pressure (no flow, gauge) at which the lumen "
+                          "closes; the tissue's other faces at their reference pressure",
+            "airwayfsi_version": __version__,
+            "config": config.model_dump(),
+            **(extra or {})})
+        write_json(tmp / "config.json", config.model_dump())
+        write_csv(tmp / "passive_curve.csv", {"intraluminal_pressure_Pa": pressures_Pa,
+                                              "smallest_gap_m": gaps_m,
+                                              "closed": closed.astype(np.int64)})
+        plotting.save(plotting.passive_pcrit_figure(pressures_Pa, gaps_m, pcrit.pressure_Pa),
+                      tmp / "passive_pcrit.png")
     return Path(out)

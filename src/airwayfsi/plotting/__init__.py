@@ -9,6 +9,7 @@ Figure; none solves anything, none shows anything (the Agg backend). :func:`save
 :mod:`.palate`         the velum at rest and deformed (figure 10)
 :mod:`.sensitivity`    the reproduction's sensitivity panel
 :mod:`.solid_models`   linear against large-deformation solid
+:mod:`.pcrit`          the passive critical closing pressure
 =====================  =========================================================
 
 A new family of figures is one module here.
@@ -19,6 +20,7 @@ from .coupled import pressure_figure, wall_figure
 from .fluid import fluid_figure, velocity_profiles_figure, wall_shear_figure
 from .invitro import cylinder_figure
 from .palate import velum_figure
+from .pcrit import passive_pcrit_figure
 from .sensitivity import sensitivity_figure
 from .solid_models import solid_model_figure
 from .sweep import constriction_comparison_figure, constriction_figure, flow_rate_figure
@@ -30,6 +32,7 @@ __all__ = [
     "cylinder_figure",
     "flow_rate_figure",
     "fluid_figure",
+    "passive_pcrit_figure",
     "pressure_figure",
     "save",
     "sensitivity_figure",

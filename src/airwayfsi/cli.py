@@ -165,6 +165,10 @@ def run(
         f"mm (ratio {sol.constriction_height_m / sol.constriction_height_rest_m:.6f}); "
         f"φ = {sol.fluid.flow_rate_m3_s * 1e3:.5g} L/s (rigid "
         f"{sol.rigid.flow_rate_m3_s * 1e3:.5g} L/s)")
+    if sol.closed and sol.contact is not None:
+        console.print(f"closed: the wall touches the opposite wall at "
+                      f"{int(sol.contact.active.sum())} stations over "
+                      f"{sol.contact.contact_length_m * 1e3:.4g} mm; no flow")
     console.print(f"results written to {out}")
 
 

@@ -197,6 +197,12 @@ class CouplingConfig(_Section):
     closure_gap_fraction: float = Field(
         1e-3, gt=0, lt=0.5, description="Closure is reported when the iterations drive the "
         "smallest gap below this fraction of the rest constriction height (-).")
+    contact: bool = Field(
+        False, description="Frictionless contact with the opposite wall: a gap that closes is "
+        "a converged closed state (no flow; p0 upstream and ps downstream of the contact, the "
+        "contact pressure alone in the contact zone) instead of a closure outcome. Needs a linear "
+        "solid (its compliance operator), wall.geometry = 'linearised' and a strategy other "
+        "than Newton.")
     operator: Literal["auto", "compliance", "direct"] = Field(
         "auto", description="Wall operator: a dense compliance matrix built once (one solve per "
         "fluid-grid node), a sparse solve per iteration, or auto (compliance for sweeps).")
@@ -212,6 +218,16 @@ class CouplingConfig(_Section):
         if self.closure_gap_fraction >= self.gap_keep_fraction:
             raise ValueError(f"closure_gap_fraction ({self.closure_gap_fraction}) must be < "
                              f"gap_keep_fraction ({self.gap_keep_fraction})")
+        return self
+
+    @model_validator(mode="after")
+    def _contact(self) -> CouplingConfig:
+        if self.contact and self.strategy == "newton":
+            raise ValueError("contact needs strategy 'aitken', 'constant' or 'iqn-ils' (the "
+                             "Newton Jacobian does not include the contact)")
+        if self.contact and self.operator == "direct":
+            raise ValueError("contact needs the compliance operator: set operator to 'auto' "
+                             "or 'compliance'")
         return self
 
     @model_validator(mode="after")
@@ -384,6 +400,12 @@ class Config(_Section):
             if self.coupling.operator == "compliance":
                 raise ValueError("coupling.operator = 'compliance' needs material.model = "
                                  "'linear'")
+            if self.coupling.contact:
+                raise ValueError("coupling.contact needs material.model = 'linear' (contact "
+                                 "is solved on the compliance operator)")
+        if self.coupling.contact and self.wall.geometry != "linearised":
+            raise ValueError("coupling.contact is implemented for wall.geometry = "
+                             "'linearised' (the first-order wall) only")
         return self
 
 

@@ -90,7 +90,8 @@ def coupling_settings(c: CouplingConfig) -> CouplingSettings:
                             tolerance_flow_rate=c.tolerance_flow_rate,
                             max_iterations=c.max_iterations,
                             gap_keep_fraction=c.gap_keep_fraction,
-                            closure_gap_fraction=c.closure_gap_fraction)
+                            closure_gap_fraction=c.closure_gap_fraction,
+                            contact=c.contact)
 
 
 def make_cache(c: CouplingConfig) -> OperatorCache | None:
@@ -222,7 +223,7 @@ class Case:
               initial_displacement_m: np.ndarray | None = None) -> CoupledSolution:
         """Coupled steady state at ``pressure_drop_Pa`` (default: the configured Δp)."""
         dp = self.config.fluid.pressure_drop_Pa if pressure_drop_Pa is None else pressure_drop_Pa
-        if self.config.coupling.strategy == "newton":
+        if self.config.coupling.strategy == "newton" or self.config.coupling.contact:
             self.ensure_compliance()
         return solve_coupled(self.wall, self.fluid, dp, self.config.fluid.outlet_pressure_Pa,
                              coupling_settings(self.config.coupling), self.relaxation(),
@@ -243,7 +244,8 @@ class Case:
         the strategy is Newton."""
         if not self.wall.supports_compliance:
             return
-        if 8 * points > self.wall.compliance_shape[1] or self.config.coupling.strategy == "newton":
+        if (8 * points > self.wall.compliance_shape[1] or self.config.coupling.strategy == "newton"
+                or self.config.coupling.contact):
             self.ensure_compliance()
 
     def trace(self, start: CoupledSolution, steps: int = 40, step: float = 0.1,

@@ -45,6 +45,14 @@ from ..errors import (
     SolidSolveError,
 )
 from ..fluid.base import Channel, FluidModel, FluidSolution
+from .contact import (
+    WallContact,
+    closed_channel_flow,
+    contact_response,
+    is_closed,
+    project_open,
+    supports_contact,
+)
 from .relaxation import AitkenRelaxation, Relaxation
 from .walls import Wall
 
@@ -81,6 +89,10 @@ class CouplingSettings:
     max_step_halvings : int
         Halvings of a step allowed to keep the gap open (the step is then ``2^-n`` of the
         proposal; beyond, closure is reported).
+    contact : bool
+        Contact with the opposite wall (:mod:`airwayfsi.coupling.contact`): a gap that closes
+        is a converged closed state (no flow) instead of :class:`ClosureError`; iterates are
+        projected onto ``h ≥ 0`` instead of shortened.
     """
 
     tolerance_displacement: float = 1e-9
@@ -90,6 +102,7 @@ class CouplingSettings:
     gap_keep_fraction: float = 0.5
     closure_gap_fraction: float = 1e-3
     max_step_halvings: int = 40
+    contact: bool = False
 
     def __post_init__(self) -> None:
         if not 0 < self.tolerance_displacement < 1:
@@ -141,6 +154,8 @@ class CoupledSolution:
         Relative displacement residual at each iteration.
     strategy : str
         Relaxation strategy used.
+    contact : WallContact or None
+        The contact of the final state (with ``settings.contact``; None otherwise).
     """
 
     pressure_drop_Pa: float
@@ -159,6 +174,12 @@ class CoupledSolution:
     flow_rate_residuals: list[float] = field(default_factory=list)
     strategy: str = "aitken"
     converged: bool = True
+    contact: WallContact | None = None
+
+    @property
+    def closed(self) -> bool:
+        """Whether the wall touches the opposite wall (only with contact)."""
+        return self.contact is not None and self.contact.closed
 
 
 def _open_channel(wall: Wall, state: FloatArray, pressure_drop_Pa: float, k: int,
@@ -288,10 +309,31 @@ def solve_coupled(
     residuals: list[float] = []
     phi_residuals: list[float] = []
     phi_prev: float | None = None
+    contact = settings.contact
+    if contact:
+        why = supports_contact(wall)
+        if why is not None:
+            raise ValueError(f"coupling.contact: {why}")
+        z = project_open(wall, z)
+
+    def flow(state: FloatArray, k: int) -> tuple[Channel, FluidSolution]:
+        if not contact:
+            ch = _open_channel(wall, state, pressure_drop_Pa, k, residuals)
+            return ch, _fluid(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
+        ch = wall.channel(state)
+        floor = settings.closure_gap_fraction * h_rest_c
+        if is_closed(ch, floor):
+            return ch, closed_channel_flow(ch, pressure_drop_Pa, outlet_pressure_Pa,
+                                           fluid.name, floor)
+        return ch, _fluid(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
+
+    touching: WallContact | None = None
     for k in range(1, settings.max_iterations + 1):
-        ch = _open_channel(wall, z, pressure_drop_Pa, k, residuals)
-        sol = _fluid(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
-        z_new = _response(wall, sol, z, pressure_drop_Pa, k, residuals)
+        ch, sol = flow(z, k)
+        if contact:
+            z_new, touching = contact_response(wall, sol, z)
+        else:
+            z_new = _response(wall, sol, z, pressure_drop_Pa, k, residuals)
         r = z_new - z
         res = float(np.linalg.norm(r) / max(np.linalg.norm(z_new),
                                             settings.absolute_displacement_m * np.sqrt(r.size)))
@@ -299,8 +341,7 @@ def solve_coupled(
         residuals.append(res)
         if res < settings.tolerance_displacement:
             # the wall has stopped moving: check the flow rate on the updated wall
-            ch_new = _open_channel(wall, z_new, pressure_drop_Pa, k, residuals)
-            final = _fluid(fluid, ch_new, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
+            ch_new, final = flow(z_new, k)
             res_phi = _relative_change(final.flow_rate_m3_s, phi)
             phi_residuals.append(res_phi)
             if res_phi < settings.tolerance_flow_rate:
@@ -311,12 +352,15 @@ def solve_coupled(
                     displacement_m=np.asarray(wall.gap_reduction(z_new)), fluid=final,
                     rigid=rigid, state_m=z_new, constriction_x_m=x_c, constriction_height_m=h_c,
                     constriction_height_rest_m=h_rest_c, iterations=k, residuals=residuals,
-                    flow_rate_residuals=phi_residuals, strategy=relax.name)
+                    flow_rate_residuals=phi_residuals, strategy=relax.name, contact=touching)
         else:
             phi_residuals.append(_relative_change(phi, phi_prev))
         phi_prev = phi
         proposed = relax.update(z, r, partial(_jacobian_at, wall, fluid, z, pressure_drop_Pa,
                                               outlet_pressure_Pa))
+        if contact:
+            z = project_open(wall, proposed)
+            continue
         z_next, alpha = safe_step(wall, z, proposed, settings.gap_keep_fraction,
                                   settings.max_step_halvings)
         if alpha < 1.0:

@@ -126,6 +126,16 @@ def summary(solution: CoupledSolution, config: Config | None,
         "airwayfsi_version": __version__,
         "config": config.model_dump() if config is not None else None,
     }
+    if solution.contact is not None:
+        c = solution.contact
+        data["contact"] = {
+            "closed": c.closed,
+            "contact_length_m": c.contact_length_m,
+            "contact_stations": int(np.sum(c.active)),
+            "contact_x_m": [float(c.x_m[c.active].min()), float(c.x_m[c.active].max())]
+            if c.closed else None,
+            "contact_pressure_max_Pa": float(np.max(c.load)),
+        }
     if extra:
         data.update(extra)
     return data
@@ -214,7 +224,9 @@ def write_run(out: str | Path, solution: CoupledSolution, config: Config,
         write_csv(tmp / "profile.csv", {
             "x_m": solution.x_m, "h_rest_m": solution.h_rest_m, "h_m": solution.gap_m,
             "p_Pa": solution.fluid.pressure_Pa, "p_rigid_Pa": solution.rigid.pressure_Pa,
-            **shear_columns(solution.fluid)})
+            **shear_columns(solution.fluid),
+            **({"contact_pressure_Pa": solution.contact.load}
+               if solution.contact is not None else {})})
         if solid is not None and state is not None:
             write_vtu(tmp / "solid.vtu", solid, state)
         plotting.save(plotting.wall_figure(solution), tmp / "wall.png")

@@ -141,3 +141,4 @@ def test_the_command_line_reports_a_closed_state(tmp_path: Path) -> None:
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["contact"]["closed"] is True and summary["flow_rate_m3_s"] == 0.0
     assert "contact_pressure_Pa" in (tmp_path / "o" / "profile.csv").read_text().splitlines()[0]
+    assert (tmp_path / "o" / "pressure.png").is_file()  # with the contact pressure

@@ -166,9 +166,10 @@ def run(
         f"φ = {sol.fluid.flow_rate_m3_s * 1e3:.5g} L/s (rigid "
         f"{sol.rigid.flow_rate_m3_s * 1e3:.5g} L/s)")
     if sol.closed and sol.contact is not None:
-        console.print(f"closed: the wall touches the opposite wall at "
-                      f"{int(sol.contact.active.sum())} stations over "
-                      f"{sol.contact.contact_length_m * 1e3:.4g} mm; no flow")
+        n = int(sol.contact.active.sum())
+        console.print(f"closed: the wall touches the opposite wall at {n} station"
+                      f"{'' if n == 1 else 's'} over {sol.contact.contact_length_m * 1e3:.4g} "
+                      "mm; no flow")
     console.print(f"results written to {out}")
 
 

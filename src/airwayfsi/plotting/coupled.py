@@ -41,10 +41,17 @@ def wall_figure(sol: CoupledSolution, window_m: float | None = None) -> Figure:
 
 
 def pressure_figure(sol: CoupledSolution) -> Figure:
-    """Wall pressure p(x) for the rigid and the deformed channel."""
+    """Wall pressure p(x) for the rigid and the deformed channel; for a closed state (contact)
+    the contact pressure too, with the contact zone shaded."""
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     ax.plot(sol.x_m * 1e3, sol.rigid.pressure_Pa, "k--", label="rigid")
     ax.plot(sol.x_m * 1e3, sol.fluid.pressure_Pa, "m-", label="deformable")
+    if sol.contact is not None and sol.contact.closed:
+        c = sol.contact
+        ax.plot(c.x_m * 1e3, c.load, "r-", label="contact pressure")
+        xs = c.x_m[c.active] * 1e3
+        ax.axvspan(xs.min(), max(xs.max(), xs.min() + 1e-3), color="r", alpha=0.15,
+                   label="contact")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("p (Pa)")
     ax.set_title(f"Wall pressure, Δp = {sol.pressure_drop_Pa:g} Pa ({sol.fluid.model})")

@@ -535,6 +535,50 @@ def pcrit(
 
 
 @app.command()
+def inverse(
+    config: Annotated[Path, typer.Argument(help="Case file (TOML).")],
+    contour: Annotated[Path, typer.Option(
+        "--contour", help="Observed points on the deformed wetted surface: CSV x_mm,y_mm (or "
+        "JSON x_mm/y_mm), at the configured Δp.")],
+    out: OutOption = Path("results/inverse"),
+    set_: SetOption = None,
+    initial: Annotated[float | None, typer.Option(
+        "--initial", help="First guess of E (Pa); default the configured modulus.")] = None,
+    force: ForceOption = False,
+) -> None:
+    """Estimate the Young's modulus from an observed deformed contour (Gauss–Newton, with its
+    95 % interval): summary.json, residuals.csv, fitted_surface.csv, modulus_fit.png in OUT."""
+    from .io import read_polyline, write_inverse
+    from .studies import deformed_surface, estimate_modulus
+    from .studies.inverse import contour_distances
+
+    if initial is not None and not initial > 0:
+        _fail(f"--initial must be > 0 Pa, got {initial:g}")
+    cfg = _load(config, set_)
+    _check_out(out, [config, contour], force)
+    with _guard():
+        observed = read_polyline(contour)
+        t0 = time.perf_counter()
+        with console.status("fitting the modulus"):
+            est = estimate_modulus(cfg, observed, initial)
+        fitted, rest, side = deformed_surface(cfg, est.youngs_modulus_Pa)
+        write_inverse(out, {
+            "youngs_modulus_Pa": est.youngs_modulus_Pa,
+            "interval_Pa": list(est.interval_Pa), "confidence": est.confidence,
+            "residual_rms_m": est.residual_rms_m, "points": est.points,
+            "iterations": est.iterations, "coupled_solves": est.solves,
+            "history_Pa": est.history_Pa, "seconds": time.perf_counter() - t0},
+            observed, contour_distances(fitted, observed, side), fitted, rest,
+            est.youngs_modulus_Pa, cfg, inputs=[config, contour], force=force)
+    lo, hi = est.interval_Pa
+    console.print(f"E = {est.youngs_modulus_Pa:.6g} Pa ({100 * est.confidence:g} % interval "
+                  f"{lo:.6g}–{hi:.6g} Pa) from {est.points} points, rms misfit "
+                  f"{est.residual_rms_m * 1e6:.3g} µm, {est.iterations} Gauss–Newton "
+                  "iterations")
+    console.print(f"results written to {out}")
+
+
+@app.command()
 def reproduce(
     out: OutOption = Path("results/reproduction"),
     quick: Annotated[bool, typer.Option(help="Coarse meshes and few points (a smoke test).")]

@@ -95,6 +95,11 @@ class ContactError(SolidSolveError):
     violates the Signorini conditions beyond the tolerance."""
 
 
+class InverseError(SolveError):
+    """An inverse estimate (a modulus from an observed contour) that did not converge: the
+    misfit stopped decreasing, or the iteration limit was reached."""
+
+
 class PcritError(SolveError):
     """A closing-pressure search that failed: no closure in the range tried (named in the
     message), or a state on the way that did not converge."""

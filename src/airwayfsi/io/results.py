@@ -349,3 +349,22 @@ def write_pcrit(out: str | Path, pcrit: PassivePcrit, pressures_Pa: np.ndarray,
         plotting.save(plotting.passive_pcrit_figure(pressures_Pa, gaps_m, pcrit.pressure_Pa),
                       tmp / "passive_pcrit.png")
     return Path(out)
+
+
+def write_inverse(out: str | Path, summary_data: dict[str, Any], observed_m: np.ndarray,
+                  distances_m: np.ndarray, fitted_m: np.ndarray, rest_m: np.ndarray,
+                  youngs_modulus_Pa: float, config: Config, inputs: Inputs = (),
+                  force: bool = False) -> Path:
+    """Write a modulus estimate: summary.json, config.json, residuals.csv (each observed point
+    and its signed distance to the fitted surface), fitted_surface.csv and modulus_fit.png."""
+    with atomic_directory(out, inputs, force) as tmp:
+        write_json(tmp / "summary.json", {**summary_data, "airwayfsi_version": __version__,
+                                          "config": config.model_dump()})
+        write_json(tmp / "config.json", config.model_dump())
+        write_csv(tmp / "residuals.csv", {"x_m": observed_m[0], "y_m": observed_m[1],
+                                          "signed_distance_m": distances_m})
+        write_csv(tmp / "fitted_surface.csv", {"x_m": fitted_m[0], "y_m": fitted_m[1],
+                                               "x_rest_m": rest_m[0], "y_rest_m": rest_m[1]})
+        plotting.save(plotting.modulus_fit_figure(observed_m, fitted_m, rest_m,
+                                                  youngs_modulus_Pa), tmp / "modulus_fit.png")
+    return Path(out)

@@ -10,6 +10,7 @@ Figure; none solves anything, none shows anything (the Agg backend). :func:`save
 :mod:`.sensitivity`    the reproduction's sensitivity panel
 :mod:`.solid_models`   linear against large-deformation solid
 :mod:`.pcrit`          the passive critical closing pressure
+:mod:`.inverse`        the modulus estimated from an observed contour
 =====================  =========================================================
 
 A new family of figures is one module here.
@@ -18,6 +19,7 @@ A new family of figures is one module here.
 from ._common import MODEL_LABELS, save
 from .coupled import pressure_figure, wall_figure
 from .fluid import fluid_figure, velocity_profiles_figure, wall_shear_figure
+from .inverse import modulus_fit_figure
 from .invitro import cylinder_figure
 from .palate import velum_figure
 from .pcrit import passive_pcrit_figure
@@ -32,6 +34,7 @@ __all__ = [
     "cylinder_figure",
     "flow_rate_figure",
     "fluid_figure",
+    "modulus_fit_figure",
     "passive_pcrit_figure",
     "pressure_figure",
     "save",

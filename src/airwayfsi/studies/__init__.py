@@ -2,12 +2,16 @@
 
 * :mod:`.grid`: :func:`parameter_study`, the coupled steady state over every combination of a
   grid of configuration values (serial, or a local Dask cluster).
+* :mod:`.inverse`: :func:`estimate_modulus`, the Young's modulus from an observed deformed
+  contour (Gauss–Newton, with its confidence interval).
 
 The pressure sweep of one case is :meth:`airwayfsi.Case.sweep` (:mod:`airwayfsi.coupling.sweep`):
 it reuses one assembled case, so it sits below the cases.
 """
 
 from .grid import RESULT_KEYS, StudyPoint, StudyResult, grid_points, parameter_study, run_point
+from .inverse import InverseError, ModulusEstimate, deformed_surface, estimate_modulus
 
-__all__ = ["RESULT_KEYS", "StudyPoint", "StudyResult", "grid_points", "parameter_study",
+__all__ = ["RESULT_KEYS", "InverseError", "ModulusEstimate", "StudyPoint", "StudyResult",
+           "deformed_surface", "estimate_modulus", "grid_points", "parameter_study",
            "run_point"]

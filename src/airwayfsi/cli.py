@@ -438,16 +438,25 @@ def study(
     set_: SetOption = None,
     workers: Annotated[int, typer.Option(
         help="Dask worker processes (1: run in this process).", min=1, max=256)] = 1,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="Run on an existing Dask cluster: its scheduler address, e.g. "
+        "tcp://HOST:8786 (start it with `dask scheduler` and `dask worker ADDRESS`).")] = None,
+    resume: Annotated[bool, typer.Option(
+        "--resume", help="Continue a study that was interrupted: its finished points are read "
+        "from OUT.journal.jsonl and not run again.")] = False,
     force: ForceOption = False,
 ) -> None:
     """The coupled steady state over a grid of parameters: study.csv, summary.json.
 
-    Exits with 4 if some points failed, 3 if none converged (the results are written).
+    Every finished point is stored in OUT.journal.jsonl as it completes; a killed study is
+    continued with --resume. Exits with 4 if some points failed, 3 if none converged (the
+    results are written).
     """
     import tomllib
 
     from .io import write_directory
-    from .studies import grid_points, parameter_study
+    from .io.journal import StudyJournal, journal_path
+    from .studies import StudyPoint, grid_points, parameter_study
 
     cfg = _load(config, set_)
     grid: dict[str, list[Any]] = {}
@@ -472,17 +481,33 @@ def study(
     except (ValueError, InputError) as err:
         _fail(str(err))
         raise
+    if scheduler is not None and not scheduler.strip():
+        _fail("--scheduler needs an address such as tcp://HOST:8786")
     _check_out(out, [config], force)
+    with _guard():
+        journal = StudyJournal(journal_path(out), grid, cfg.model_dump(), resume)
+        done = [StudyPoint.from_dict(d) for d in journal.points]
+
+    def finished(pt: StudyPoint) -> None:
+        journal.append(pt.to_dict())
+        progress.update(task, advance=1, description=f"point {pt.index}: {pt.outcome}")
+
     with _guard(), Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
                             TextColumn("{task.description}", markup=False),
                             TimeElapsedColumn(), console=err_console) as progress:
-        task = progress.add_task("", total=len(combos))
-        result = parameter_study(cfg, grid, workers=workers, progress=lambda pt: progress.update(
-            task, advance=1, description=f"point {pt.index}: {pt.outcome}"))
+        task = progress.add_task("", total=len(combos), completed=len(done))
+        result = parameter_study(cfg, grid, workers=workers, progress=finished,
+                                 scheduler=scheduler, done=done)
     with _guard():
         write_directory(out, {"study.csv": result.columns()},
                         {"config.json": cfg.model_dump(),
-                         "summary.json": result.summary(grid, cfg)}, inputs=[config], force=force)
+                         "summary.json": {**result.summary(grid, cfg),
+                                          "resumed_points": len(done)}},
+                        inputs=[config], force=force)
+        journal.remove()
+    if done:
+        console.print(f"resumed: {len(done)} points from the journal, "
+                      f"{len(result.points) - len(done)} run now")
     ok = sum(p.outcome == "converged" for p in result.points)
     console.print(f"{ok}/{len(result.points)} points converged in {result.seconds:.1f} s "
                   f"({result.scheduler})")

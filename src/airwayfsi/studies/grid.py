@@ -6,7 +6,9 @@ at the configured Î”p. Each point builds its own case (mesh, solid, compliance â
 so points are independent tasks: with ``workers > 1`` they run on a local Dask cluster (one
 process per worker, one thread each), otherwise in this process. A point that fails (bad
 parameter combination, no convergence, closure, a fluid-model failure) is recorded with its
-reason and the study goes on. Results come back in grid order whatever the scheduler.
+reason and the study goes on. Results come back in grid order whatever the scheduler. An
+existing Dask cluster is used through its scheduler address; points finished by an earlier,
+interrupted run (``done``, from the study's journal) are not run again.
 """
 
 from __future__ import annotations
@@ -36,6 +38,17 @@ class StudyPoint:
     outcome: str
     message: str
     results: dict[str, float | None]
+
+    def to_dict(self) -> dict[str, Any]:
+        """As plain data (a study journal's line)."""
+        return {"index": self.index, "parameters": self.parameters, "outcome": self.outcome,
+                "message": self.message, "results": self.results}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> StudyPoint:
+        """Back from :meth:`to_dict`."""
+        return cls(int(data["index"]), dict(data["parameters"]), str(data["outcome"]),
+                   str(data["message"]), dict(data["results"]))
 
 
 @dataclass(frozen=True)
@@ -115,33 +128,54 @@ def parameter_study(
     grid: Mapping[str, Sequence[Any]],
     workers: int = 1,
     progress: Callable[[StudyPoint], None] | None = None,
+    scheduler: str | None = None,
+    done: Sequence[StudyPoint] = (),
 ) -> StudyResult:
     """Run the grid; ``workers > 1`` uses a local Dask cluster (``dask[distributed]``, a
-    dependency of the package).
+    dependency of the package), ``scheduler`` (an address such as ``tcp://HOST:8786``) an
+    existing one (``dask scheduler`` and ``dask worker`` on the machines).
 
-    Raises ``ValueError`` for an empty or malformed grid; per-point failures are recorded, not
-    raised.
+    ``done`` are points finished earlier (a resumed study's journal): they are not run again
+    and come back with the others. ``progress`` is called for each point as it completes.
+
+    Raises ``ValueError`` for an empty or malformed grid, or ``done`` points that are not of
+    this grid; per-point failures are recorded, not raised.
     """
     combos = grid_points(grid)
+    finished = {p.index: p for p in done}
+    for i, p in finished.items():
+        if not 0 <= i < len(combos) or p.parameters != combos[i]:
+            raise ValueError(f"finished point {i} ({p.parameters}) is not point {i} of this grid")
+    todo = [(i, params) for i, params in enumerate(combos) if i not in finished]
     data = base.model_dump()
     t0 = time.perf_counter()
-    points: list[StudyPoint] = []
-    if workers <= 1:
-        for i, params in enumerate(combos):
+    points: list[StudyPoint] = list(finished.values())
+    if scheduler is None and workers <= 1:
+        for i, params in todo:
             pt = run_point(data, params, i)
             points.append(pt)
             if progress:
                 progress(pt)
+        points.sort(key=lambda p: p.index)
         return StudyResult(points, "serial", time.perf_counter() - t0)
+    from contextlib import ExitStack
+
     from distributed import Client, LocalCluster, as_completed
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        futures = [client.submit(run_point, data, params, i, pure=False)
-                   for i, params in enumerate(combos)]
+    with ExitStack() as stack:
+        if scheduler is not None:
+            client = stack.enter_context(Client(scheduler))
+            name = f"dask ({scheduler})"
+        else:
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True,
+                dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+            name = f"dask ({workers} workers)"
+        futures = [client.submit(run_point, data, params, i, pure=False) for i, params in todo]
         for fut in as_completed(futures):
             pt = fut.result()
             points.append(pt)
             if progress:
                 progress(pt)
     points.sort(key=lambda p: p.index)
-    return StudyResult(points, f"dask ({workers} workers)", time.perf_counter() - t0)
+    return StudyResult(points, name, time.perf_counter() - t0)

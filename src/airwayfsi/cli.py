@@ -10,6 +10,7 @@ atomically (:mod:`airwayfsi.io.safe`).
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -444,6 +445,13 @@ def study(
     resume: Annotated[bool, typer.Option(
         "--resume", help="Continue a study that was interrupted: its finished points are read "
         "from OUT.journal.jsonl and not run again.")] = False,
+    sample: Annotated[str | None, typer.Option(
+        "--sample", help="Sample instead of a grid: 'lhs' (Latin hypercube) or 'sobol'; each "
+        "--vary is then a distribution, e.g. material.youngs_modulus_Pa=loguniform(2e4,8e5) "
+        "(uniform(a,b), loguniform(a,b), normal(mean,sd)).")] = None,
+    samples: Annotated[int, typer.Option(
+        "--samples", min=1, max=100000, help="Points drawn with --sample.")] = 16,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of --sample.")] = 0,
     force: ForceOption = False,
 ) -> None:
     """The coupled steady state over a grid of parameters: study.csv, summary.json.
@@ -456,26 +464,52 @@ def study(
 
     from .io import write_directory
     from .io.journal import StudyJournal, journal_path
-    from .studies import StudyPoint, grid_points, parameter_study
+    from .studies import Distribution, StudyPoint, dataset, grid_points, parameter_study
+    from .studies import sample_points as draw
 
+    if sample is not None and sample not in ("lhs", "sobol"):
+        _fail(f"--sample must be 'lhs' or 'sobol', got {sample!r}")
     cfg = _load(config, set_)
     grid: dict[str, list[Any]] = {}
+    dists: dict[str, Distribution] = {}
     for item in vary:
         key, sep, raw = item.partition("=")
-        if not sep or "." not in key or not raw.strip():
-            _fail(f"--vary expects section.key=v1,v2,..., got {item!r}")
-        if key.strip() in grid:
-            _fail(f"--vary {key.strip()} is given twice; give all its values in one --vary "
-                  f"(e.g. {key.strip()}=v1,v2,v3)")
+        key, raw = key.strip(), raw.strip()
+        if not sep or "." not in key or not raw:
+            _fail(f"--vary expects section.key=v1,v2,... (or, with --sample, "
+                  f"section.key=uniform(a,b)), got {item!r}")
+        if key in grid or key in dists:
+            _fail(f"--vary {key} is given twice; give all its values in one --vary "
+                  f"(e.g. {key}=v1,v2,v3)")
+        m = re.fullmatch(r"(\w+)\(\s*([^,()]+)\s*,\s*([^,()]+)\s*\)", raw)
+        if sample is not None:
+            if m is None:
+                _fail(f"--vary {key}: with --sample give a distribution such as "
+                      f"uniform(a,b), loguniform(a,b) or normal(mean,sd), got {raw!r}")
+                raise AssertionError
+            try:
+                dists[key] = Distribution(m.group(1), float(m.group(2)), float(m.group(3)))
+            except ValueError as err:
+                _fail(f"--vary {key}: {err}")
+            continue
+        if m is not None:
+            _fail(f"--vary {key}={raw} is a distribution: add --sample lhs (or sobol)")
         values = []
         for tok in raw.split(","):
             try:
                 values.append(tomllib.loads(f"v = {tok.strip()}")["v"])
             except tomllib.TOMLDecodeError:
                 values.append(tok.strip())
-        grid[key.strip()] = values
+        grid[key] = values
+    design: dict[str, Any]
     try:
-        combos = grid_points(grid)
+        if sample is not None:
+            combos = draw(dists, samples, sample, seed)
+            design = {"method": sample, "samples": samples, "seed": seed,
+                      "distributions": {k: d.describe() for k, d in dists.items()}}
+        else:
+            combos = grid_points(grid)
+            design = grid
         for params in combos:  # validate every combination before running anything
             with_overrides(cfg, params)
     except (ValueError, InputError) as err:
@@ -485,7 +519,7 @@ def study(
         _fail("--scheduler needs an address such as tcp://HOST:8786")
     _check_out(out, [config], force)
     with _guard():
-        journal = StudyJournal(journal_path(out), grid, cfg.model_dump(), resume)
+        journal = StudyJournal(journal_path(out), design, cfg.model_dump(), resume)
         done = [StudyPoint.from_dict(d) for d in journal.points]
 
     def finished(pt: StudyPoint) -> None:
@@ -496,14 +530,15 @@ def study(
                             TextColumn("{task.description}", markup=False),
                             TimeElapsedColumn(), console=err_console) as progress:
         task = progress.add_task("", total=len(combos), completed=len(done))
-        result = parameter_study(cfg, grid, workers=workers, progress=finished,
-                                 scheduler=scheduler, done=done)
+        result = parameter_study(cfg, None, workers=workers, progress=finished,
+                                 scheduler=scheduler, done=done, combinations=combos)
     with _guard():
         write_directory(out, {"study.csv": result.columns()},
                         {"config.json": cfg.model_dump(),
-                         "summary.json": {**result.summary(grid, cfg),
+                         "summary.json": {**result.summary(design, cfg, sample is not None),
                                           "resumed_points": len(done)}},
-                        inputs=[config], force=force)
+                        inputs=[config], force=force,
+                        datasets={"study.nc": dataset(result, cfg, design)})
         journal.remove()
     if done:
         console.print(f"resumed: {len(done)} points from the journal, "

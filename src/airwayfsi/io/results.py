@@ -313,14 +313,17 @@ def write_fluid(out: str | Path, sol: FluidSolution, h_m: np.ndarray,
 
 def write_directory(out: str | Path, tables: dict[str, dict[str, Any]],
                     documents: dict[str, dict[str, Any]], inputs: Inputs = (),
-                    force: bool = False) -> Path:
-    """Write a result directory of CSV ``tables`` and JSON ``documents`` (by file name),
-    atomically (e.g. a parameter study's ``study.csv``, ``summary.json``, ``config.json``)."""
+                    force: bool = False, datasets: dict[str, Any] | None = None) -> Path:
+    """Write a result directory of CSV ``tables``, JSON ``documents`` and netCDF ``datasets``
+    (:class:`xarray.Dataset`, written by the scipy engine: netCDF 3) by file name, atomically
+    (e.g. a parameter study's ``study.csv``, ``study.nc``, ``summary.json``, ``config.json``)."""
     with atomic_directory(out, inputs, force) as tmp:
         for name, columns in tables.items():
             write_csv(tmp / name, columns)
         for name, data in documents.items():
             write_json(tmp / name, data)
+        for name, ds in (datasets or {}).items():
+            ds.to_netcdf(tmp / name, engine="scipy")
     return Path(out)
 
 

@@ -59,11 +59,15 @@ class StudyResult:
     scheduler: str
     seconds: float
 
-    def summary(self, grid: Mapping[str, Sequence[Any]], config: Config) -> dict[str, Any]:
-        """The ``summary.json`` of the study: the grid, the scheduler, the wall time, the
-        failed points with their reasons, and the resolved base configuration."""
+    def summary(self, grid: Mapping[str, Any], config: Config,
+                sampled: bool = False) -> dict[str, Any]:
+        """The ``summary.json`` of the study: the grid (or, ``sampled``, the sampling design),
+        the scheduler, the wall time, the failed points with their reasons, and the resolved
+        base configuration."""
+        design = ({"design": dict(grid)} if sampled
+                  else {"grid": {k: list(v) for k, v in grid.items()}})
         return {
-            "points": len(self.points), "grid": {k: list(v) for k, v in grid.items()},
+            "points": len(self.points), **design,
             "scheduler": self.scheduler, "wall_time_s": self.seconds,
             "converged_points": sum(p.outcome == "converged" for p in self.points),
             "failed_points": [{"index": p.index, "parameters": p.parameters,
@@ -125,11 +129,12 @@ def run_point(config_data: dict[str, Any], parameters: dict[str, Any], index: in
 
 def parameter_study(
     base: Config,
-    grid: Mapping[str, Sequence[Any]],
+    grid: Mapping[str, Sequence[Any]] | None,
     workers: int = 1,
     progress: Callable[[StudyPoint], None] | None = None,
     scheduler: str | None = None,
     done: Sequence[StudyPoint] = (),
+    combinations: Sequence[dict[str, Any]] | None = None,
 ) -> StudyResult:
     """Run the grid; ``workers > 1`` uses a local Dask cluster (``dask[distributed]``, a
     dependency of the package), ``scheduler`` (an address such as ``tcp://HOST:8786``) an
@@ -137,11 +142,20 @@ def parameter_study(
 
     ``done`` are points finished earlier (a resumed study's journal): they are not run again
     and come back with the others. ``progress`` is called for each point as it completes.
+    ``combinations`` replaces the grid by explicit points (a sampled study,
+    :func:`sample_points`).
 
     Raises ``ValueError`` for an empty or malformed grid, or ``done`` points that are not of
     this grid; per-point failures are recorded, not raised.
     """
-    combos = grid_points(grid)
+    if combinations is not None:
+        combos = [dict(c) for c in combinations]
+        if not combos:
+            raise ValueError("the study has no points")
+    elif grid is not None:
+        combos = grid_points(grid)
+    else:
+        raise ValueError("give a grid or the combinations")
     finished = {p.index: p for p in done}
     for i, p in finished.items():
         if not 0 <= i < len(combos) or p.parameters != combos[i]:
@@ -179,3 +193,98 @@ def parameter_study(
                 progress(pt)
     points.sort(key=lambda p: p.index)
     return StudyResult(points, name, time.perf_counter() - t0)
+
+
+#: Units of the result columns (for labelled outputs).
+RESULT_UNITS = {"constriction_height_m": "m", "constriction_height_rest_m": "m",
+                "constriction_height_ratio": "1", "flow_rate_m3_s": "m3/s",
+                "flow_rate_rigid_m3_s": "m3/s", "separation_x_m": "m", "iterations": "1",
+                "seconds": "s"}
+
+#: The distributions a sampled study draws from: name → number of parameters.
+DISTRIBUTIONS = {"uniform": 2, "loguniform": 2, "normal": 2}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A parameter's distribution: ``uniform(a, b)``, ``loguniform(a, b)`` (0 < a < b) or
+    ``normal(mean, sd)``."""
+
+    kind: str
+    a: float
+    b: float
+
+    def __post_init__(self) -> None:
+        if self.kind not in DISTRIBUTIONS:
+            raise ValueError(f"distribution must be one of {', '.join(DISTRIBUTIONS)}, got "
+                             f"{self.kind!r}")
+        if self.kind in ("uniform", "loguniform") and not self.a < self.b:
+            raise ValueError(f"{self.kind}(a, b) needs a < b, got ({self.a:g}, {self.b:g})")
+        if self.kind == "loguniform" and not self.a > 0:
+            raise ValueError(f"loguniform(a, b) needs a > 0, got a = {self.a:g}")
+        if self.kind == "normal" and not self.b > 0:
+            raise ValueError(f"normal(mean, sd) needs sd > 0, got {self.b:g}")
+
+    def quantile(self, u: Any) -> Any:
+        """The values at the probabilities ``u`` ∈ (0, 1)."""
+        import numpy as np
+        from scipy.stats import norm
+
+        u = np.asarray(u, dtype=float)
+        if self.kind == "uniform":
+            return self.a + u * (self.b - self.a)
+        if self.kind == "loguniform":
+            return np.exp(np.log(self.a) + u * (np.log(self.b) - np.log(self.a)))
+        return norm.ppf(u, loc=self.a, scale=self.b)
+
+    def describe(self) -> str:
+        return f"{self.kind}({self.a:g}, {self.b:g})"
+
+
+def sample_points(distributions: Mapping[str, Distribution], samples: int,
+                  method: str = "lhs", seed: int = 0) -> list[dict[str, Any]]:
+    """``samples`` points drawn by Latin hypercube (``"lhs"``) or scrambled Sobol
+    (``"sobol"``) sampling (:mod:`scipy.stats.qmc`, seeded: reproducible) and mapped through each
+    parameter's quantile function."""
+    from scipy.stats import qmc
+
+    if not distributions:
+        raise ValueError("a sampled study needs at least one parameter with a distribution")
+    for key in distributions:
+        if "." not in key:
+            raise ValueError(f"study parameter {key!r} must be a dotted key like "
+                             "'material.youngs_modulus_Pa'")
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, got {samples}")
+    d = len(distributions)
+    if method == "lhs":
+        u = qmc.LatinHypercube(d=d, seed=seed).random(samples)
+    elif method == "sobol":
+        u = qmc.Sobol(d=d, scramble=True, seed=seed).random(samples)
+    else:
+        raise ValueError(f"sampling method must be 'lhs' or 'sobol', got {method!r}")
+    cols = {k: dist.quantile(u[:, j]) for j, (k, dist) in enumerate(distributions.items())}
+    return [{k: float(cols[k][i]) for k in distributions} for i in range(samples)]
+
+
+def dataset(result: StudyResult, config: Config, design: Mapping[str, Any]) -> Any:
+    """The study as an :class:`xarray.Dataset` over the dimension ``point``: the parameters and
+    the outcome as coordinates, the results as variables with their units, and the provenance
+    (version, design, resolved configuration) in the attributes."""
+    import json
+
+    import numpy as np
+    import xarray as xr
+
+    cols = result.columns()
+    names = list(result.points[0].parameters) if result.points else []
+    coords: dict[str, Any] = {"point": np.arange(len(result.points))}
+    for n in names:
+        coords[n] = ("point", np.asarray(cols[n]))
+    coords["outcome"] = ("point", np.asarray(cols["outcome"], dtype=str))
+    data = {k: ("point", np.asarray(cols[k], dtype=float), {"units": RESULT_UNITS[k]})
+            for k in RESULT_KEYS}
+    return xr.Dataset(data, coords=coords, attrs={
+        "title": "airwayfsi parameter study", "airwayfsi_version": __version__,
+        "scheduler": result.scheduler, "design": json.dumps(dict(design)),
+        "config": json.dumps(config.model_dump())})

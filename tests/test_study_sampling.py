@@ -67,6 +67,9 @@ def test_a_sampled_study_writes_labelled_data(tmp_path: Path) -> None:
         assert ds["flow_rate_m3_s"].attrs["units"] == "m3/s"
         assert json.loads(ds.attrs["design"])["seed"] == 7
         assert json.loads(ds.attrs["config"])["case"] == "invitro"
+        commit = ds.attrs["commit"]  # this checkout's commit (a clone) or says why not
+        assert len(commit.split("-")[0]) == 40 or commit.startswith("unknown")
+        assert summary["commit"] == commit
         e = ds["material.youngs_modulus_Pa"].values
         h = ds["constriction_height_ratio"].values
     drawn = sample_points({"material.youngs_modulus_Pa": E}, 3, "lhs", 7)

@@ -532,13 +532,17 @@ def study(
         task = progress.add_task("", total=len(combos), completed=len(done))
         result = parameter_study(cfg, None, workers=workers, progress=finished,
                                  scheduler=scheduler, done=done, combinations=combos)
+    from .io import source_commit
+
+    commit = source_commit() or "unknown (not a git checkout)"
     with _guard():
         write_directory(out, {"study.csv": result.columns()},
                         {"config.json": cfg.model_dump(),
                          "summary.json": {**result.summary(design, cfg, sample is not None),
-                                          "resumed_points": len(done)}},
+                                          "resumed_points": len(done), "commit": commit}},
                         inputs=[config], force=force,
-                        datasets={"study.nc": dataset(result, cfg, design)})
+                        datasets={"study.nc": dataset(result, cfg, design,
+                                                      {"commit": commit})})
         journal.remove()
     if done:
         console.print(f"resumed: {len(done)} points from the journal, "

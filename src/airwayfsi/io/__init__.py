@@ -21,6 +21,7 @@ from .inputs import (
 from .results import (
     ExtraFiles,
     curve_columns,
+    source_commit,
     write_csv,
     write_directory,
     write_files,
@@ -56,6 +57,7 @@ __all__ = [
     "remove_stale_temporaries",
     "write_case_file",
     "write_contour_csv",
+    "source_commit",
     "write_csv",
     "write_default_palate_data",
     "write_directory",

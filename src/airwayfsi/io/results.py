@@ -371,3 +371,22 @@ def write_inverse(out: str | Path, summary_data: dict[str, Any], observed_m: np.
         plotting.save(plotting.modulus_fit_figure(observed_m, fitted_m, rest_m,
                                                   youngs_modulus_Pa), tmp / "modulus_fit.png")
     return Path(out)
+
+
+def source_commit() -> str | None:
+    """The git commit of the airwayfsi source in use (an editable install from a clone), or
+    None (an installed wheel, or git not available)."""
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        r = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                           text=True, timeout=5, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    commit = r.stdout.strip()
+    if r.returncode != 0 or len(commit) != 40:
+        return None
+    dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--", "."],
+                           capture_output=True, text=True, timeout=5, check=False)
+    return commit + ("-dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")

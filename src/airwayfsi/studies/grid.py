@@ -267,10 +267,12 @@ def sample_points(distributions: Mapping[str, Distribution], samples: int,
     return [{k: float(cols[k][i]) for k in distributions} for i in range(samples)]
 
 
-def dataset(result: StudyResult, config: Config, design: Mapping[str, Any]) -> Any:
+def dataset(result: StudyResult, config: Config, design: Mapping[str, Any],
+            provenance: Mapping[str, str] | None = None) -> Any:
     """The study as an :class:`xarray.Dataset` over the dimension ``point``: the parameters and
     the outcome as coordinates, the results as variables with their units, and the provenance
-    (version, design, resolved configuration) in the attributes."""
+    (version, design, resolved configuration, and ``provenance``, e.g. the source commit) in
+    the attributes."""
     import json
 
     import numpy as np
@@ -287,4 +289,4 @@ def dataset(result: StudyResult, config: Config, design: Mapping[str, Any]) -> A
     return xr.Dataset(data, coords=coords, attrs={
         "title": "airwayfsi parameter study", "airwayfsi_version": __version__,
         "scheduler": result.scheduler, "design": json.dumps(dict(design)),
-        "config": json.dumps(config.model_dump())})
+        "config": json.dumps(config.model_dump()), **dict(provenance or {})})

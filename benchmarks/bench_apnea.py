@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import time
 from functools import partial
+from typing import Any
 
 from _timing import median_time
 
@@ -21,7 +22,7 @@ import airwayfsi as af
 from airwayfsi.config import config_from_dict
 
 
-def built(data: dict) -> tuple[af.Case, float]:  # type: ignore[type-arg]
+def built(data: dict[str, Any]) -> tuple[af.Case, float]:
     t0 = time.perf_counter()
     case = af.build_case(config_from_dict(data))
     case.ensure_compliance()

@@ -70,9 +70,10 @@ def hertz(size_m: float) -> tuple[float, float, object]:
 
 
 def test_hertz_at_a_moderate_mesh() -> None:
-    """0.1 mm at the top (a/h ≈ 4.7; 4.6 k elements): half-width +0.23 %, peak −1.0 %."""
+    """0.1 mm at the top (a/h ≈ 4.7; 4.6 k elements): half-width +0.23 %, peak −1.0 %
+    (measured); asserted within 0.5 % and 1.5 % (the issue asks 2 %)."""
     err_a, err_p, c = hertz(1e-4)
-    assert abs(err_a) < 0.02 and abs(err_p) < 0.02, (err_a, err_p)
+    assert abs(err_a) < 0.005 and abs(err_p) < 0.015, (err_a, err_p)
     assert np.all(c.force_N_m >= 0) and np.all(c.gap_m >= -1e-12 * DELTA)  # type: ignore
     assert np.max(np.abs(c.force_N_m * c.gap_m)) < 1e-12 * DELTA * c.total_force_N_m  # type: ignore
     assert np.all(c.gap_m[c.active] == pytest.approx(0.0, abs=1e-12 * DELTA))  # type: ignore

@@ -89,6 +89,10 @@ def test_a_journal_of_another_study_is_refused(tmp_path: Path) -> None:
     with pytest.raises(OutputError, match="not a study journal"):
         StudyJournal(foreign, {"a.b": [1]}, {}, resume=True)
     assert foreign.read_text() == "not a journal\n"  # never replaced
+    # a journal next to a result directory whose parents do not exist yet
+    deep = journal_path(tmp_path / "a" / "b" / "study")
+    StudyJournal(deep, {"a.b": [1]}, {}, resume=False)
+    assert deep.is_file() and [p.name for p in deep.parent.iterdir()] == [deep.name]
 
 
 def test_an_existing_dask_cluster_is_used_through_its_address() -> None:

@@ -202,7 +202,8 @@ class SolidModelError(CouplingError):
 
 
 class ClosureError(CouplingError):
-    """The wall reached the opposite wall (complete closure: apnea, not modelled yet).
+    """The wall reached the opposite wall (complete closure: apnea) with contact off; with
+    ``coupling.contact`` a closed channel is a converged state instead.
 
     ``x_m`` is the station (m) where the gap closed.
     """

@@ -48,11 +48,9 @@ class WallContact:
     x_m : (n,) array
         Stations (m, streamwise).
     load : (n,) array
-        Contact pressure at each station (Pa, ``unit``), ≥ 0.
+        Contact pressure at each station (Pa), ≥ 0.
     active : (n,) bool array
         Stations in contact.
-    unit : str
-        ``"Pa"``.
     iterations : int
         Active-set iterations of the last solve.
     """
@@ -60,7 +58,6 @@ class WallContact:
     x_m: FloatArray
     load: FloatArray
     active: np.ndarray
-    unit: str
     iterations: int
 
     @property
@@ -98,7 +95,7 @@ def contact_response(wall: Wall, fluid: FluidSolution, state: FloatArray
     q = wall.h_rest_m - free
     none = np.zeros(q.size)
     if np.min(q) > 0:
-        return free, WallContact(wall.x_m, none, none > 0, "Pa", 0)
+        return free, WallContact(wall.x_m, none, none > 0, 0)
     # the stations their own pressure moves away from the opposite wall carry contact; the
     # others (held by a clamp) do not move
     opens = -np.diag(c)
@@ -112,7 +109,7 @@ def contact_response(wall: Wall, fluid: FluidSolution, state: FloatArray
         i = int(np.argmin(h))
         raise ContactError(f"contact: station x = {wall.x_m[i]:.6g} m cannot be kept open "
                            f"(gap {h[i]:.3g} m; it does not move under its own pressure)")
-    return d, WallContact(wall.x_m, lam, lam > 0, "Pa", lcp.iterations)
+    return d, WallContact(wall.x_m, lam, lam > 0, lcp.iterations)
 
 
 def project_open(wall: Wall, state: FloatArray) -> FloatArray:

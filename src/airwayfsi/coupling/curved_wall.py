@@ -38,7 +38,7 @@ from ..fluid.base import FluidSolution
 from ..geometry.channel import CurvedChannel, curved_channel
 from ..solid import BoundaryChain, LinearSolid, SolidState
 from ..solid.linear import hat_weights
-from .walls import GapWall, LinearFEWall
+from .walls import GapWall, LinearFEWall, check_operator, unit_pressure_load
 
 
 def chain_pressure_operator(solid: LinearSolid, chain: BoundaryChain) -> sp.csr_matrix:
@@ -118,9 +118,7 @@ class CurvedWall(LinearFEWall, GapWall):
         polygon_m: FloatArray | None = None,
         operator: Literal["auto", "compliance", "direct"] = "auto",
     ) -> None:
-        if operator not in ("auto", "compliance", "direct"):
-            raise ValueError(
-                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
+        check_operator(operator)
         self.solid = solid
         self.boundary = boundary
         self.chain = BoundaryChain(solid, boundary, upstream_point_m)
@@ -140,9 +138,7 @@ class CurvedWall(LinearFEWall, GapWall):
                                       shape=(n, solid.ndofs_u))
         self.load_operator = chain_pressure_operator(solid, self.chain).tocsc()
         self.reference_pressure_Pa = float(reference_pressure_Pa)
-        self.reference_load = np.zeros(solid.ndofs)
-        for name in reference_boundaries:
-            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+        self.reference_load = unit_pressure_load(solid, reference_boundaries)
         self.operator = operator
         self.solves = 0
         self._compliance: FloatArray | None = None

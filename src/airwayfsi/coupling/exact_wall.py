@@ -60,9 +60,9 @@ from ..fluid.base import (
     exact_pressure_jacobian,
     finite_difference_streamwise_jacobian,
 )
-from ..geometry.polygon import closest_points
+from ..geometry.polygon import signed_distances
 from ..solid import BoundaryChain, LinearSolid, Solid, SolidState
-from .walls import LinearFEWall
+from .walls import LinearFEWall, check_operator, unit_pressure_load
 
 #: 3-point Gauss–Legendre on [0, 1].
 _GAUSS_T = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
@@ -125,11 +125,7 @@ class PolylineWall:
         (k,))``: ``h`` signed (class docstring), the directions ``(q − P)/h`` (towards the
         wall on the airway's side); ``slides`` is False where the closest point is a vertex of
         the polyline (it stays there as the point moves)."""
-        q, dist, seg, t = closest_points(points, self.points_m)
-        tangent = np.diff(self.points_m, axis=1)[:, seg]
-        r = points - q
-        cross = tangent[0] * r[1] - tangent[1] * r[0]
-        h = np.where(cross * self.side < 0, -dist, dist)
+        h, q, t = signed_distances(points, self.points_m, self.side)
         e = (q - points) / np.where(h != 0, h, 1.0)
         return h, q, e, (t > 0.0) & (t < 1.0)
 
@@ -369,9 +365,7 @@ class ExactFEWall(LinearFEWall, DeformedInterface):
         reference_boundaries: Sequence[str] = (),
         operator: Literal["auto", "compliance", "direct"] = "auto",
     ) -> None:
-        if operator not in ("auto", "compliance", "direct"):
-            raise ValueError(
-                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
+        check_operator(operator)
         self.solid = solid
         DeformedInterface.__init__(self, solid, boundary, upstream_point_m, opposite, width_m,
                                    inlet_height_m, station_range_m)
@@ -383,9 +377,7 @@ class ExactFEWall(LinearFEWall, DeformedInterface):
         self.load_operator = sp.csc_matrix(
             (np.ones(2 * n_c), (dofs, np.arange(2 * n_c))), shape=(solid.ndofs, 2 * n_c))
         self.reference_pressure_Pa = float(reference_pressure_Pa)
-        self.reference_load = np.zeros(solid.ndofs)
-        for name in reference_boundaries:
-            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+        self.reference_load = unit_pressure_load(solid, reference_boundaries)
         # orientation: the outward normal R P' points across the gap
         mid = self.stations[self.stations.size // 2] // 2 * 2
         k = min(mid // 2, self.chain.facets.size - 1)

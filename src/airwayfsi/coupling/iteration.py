@@ -23,7 +23,8 @@ or the starting state a sweep extrapolates) whose smallest gap is below ``gap_ke
 strategy is told the step it really took. An overshooting iterate is therefore never mistaken
 for closure. Closure is reported (:class:`ClosureError`) only when the iterations keep driving
 the gap down, to below ``closure_gap_fraction`` of the rest constriction height: there is no
-open steady state for them to reach, and contact is not modelled.
+open steady state for them to reach, and contact is off (with ``contact`` a closed channel
+is a state: :mod:`airwayfsi.coupling.contact`).
 
 A solve that does not converge raises :class:`ConvergenceError` with the residual history.
 Neither error returns a state.
@@ -192,7 +193,7 @@ def _open_channel(wall: Wall, state: FloatArray, pressure_drop_Pa: float, k: int
         raise ClosureError(
             f"closure at Δp = {pressure_drop_Pa:.6g} Pa: the wall reached the opposite wall "
             f"at x = {ch.x_m[i]:.6g} m (gap {ch.h_m[i]:.3g} m) in iteration {k}; contact is "
-            "not modelled", pressure_drop_Pa, k, residuals, float(ch.x_m[i]))
+            "off (coupling.contact)", pressure_drop_Pa, k, residuals, float(ch.x_m[i]))
     return ch
 
 
@@ -373,7 +374,7 @@ def solve_coupled(
                 f"{settings.closure_gap_fraction:g} of the rest constriction height "
                 f"{h_rest_c:.3g} m, after {k} iterations with steps limited to keep "
                 f"{settings.gap_keep_fraction:g} of the gap): no open steady state; contact is "
-                "not modelled", pressure_drop_Pa, k, residuals, x_min)
+                "off (coupling.contact)", pressure_drop_Pa, k, residuals, x_min)
         z = z_next
     h_min, x_min = _smallest_gap(wall, z)
     raise ConvergenceError(

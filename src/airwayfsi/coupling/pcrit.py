@@ -113,9 +113,8 @@ def passive_pcrit(wall: Wall, lowest_Pa: float = -1e5, xtol_Pa: float = 1e-6,
     ``lowest_Pa ≤ p_l ≤ 0``.
 
     The bracket: from a quarter of the first-order estimate ``−h(0)/(dh/dp_l)``, the suction
-    grows by ``growth`` per step (each state started from the last) until the lumen closes;
-    then Brent's method. A first-order wall whose gap is affine in ``p_l`` stops at the
-    estimate.
+    grows by ``growth`` per step until the lumen closes; then Brent's method. A first-order
+    wall whose gap is affine in ``p_l`` stops at the estimate.
 
     Raises
     ------
@@ -151,20 +150,22 @@ def passive_pcrit(wall: Wall, lowest_Pa: float = -1e5, xtol_Pa: float = 1e-6,
     probe = max(1e-4 * abs(lowest_Pa), 1e-3)
     slope = (h0 - gap(-probe)[0]) / probe  # m per Pa of suction
     guess = -h0 / slope if slope > 0 else lowest_Pa
-    if lowest_Pa < guess and abs(gap(guess)[0]) <= 1e-12 * h0:
-        return PassivePcrit(float(guess), gap(guess)[1], h0, 0.0, count)
+    if lowest_Pa < guess:
+        h_guess, x_guess = gap(guess)
+        if abs(h_guess) <= 1e-12 * h0:
+            return PassivePcrit(float(guess), x_guess, h0, 0.0, count)
     hi, lo = 0.0, max(0.25 * guess, lowest_Pa) if guess < 0 else lowest_Pa
-    h_lo = gap(lo)[0]
+    h_lo, x_lo = gap(lo)
     while h_lo > 0 and lo > lowest_Pa:
         hi, lo = lo, max(growth * lo, lowest_Pa)
-        h_lo = gap(lo)[0]
+        h_lo, x_lo = gap(lo)
     if h_lo > 0:
         raise PcritError(
             f"passive Pcrit: the lumen does not close for uniform intraluminal pressures from "
             f"0 down to {lowest_Pa:.6g} Pa (smallest gap there {h_lo:.3g} m, {h0:.3g} m at "
             "p_l = 0)")
     if h_lo == 0:
-        return PassivePcrit(float(lo), gap(lo)[1], h0, 0.0, count)
+        return PassivePcrit(float(lo), x_lo, h0, 0.0, count)
     p = float(brentq(lambda q: gap(q)[0], lo, hi, xtol=xtol_Pa, rtol=1e-14))
     h_p, x_p = gap(p)
     p_open, h_open = p, h_p

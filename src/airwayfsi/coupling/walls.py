@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import hashlib
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -242,6 +242,25 @@ class WinklerWall(GapWall):
         return -np.eye(self.x_m.size) / self.stiffness_Pa_m
 
 
+OPERATORS = ("auto", "compliance", "direct")
+
+
+def check_operator(operator: str) -> None:
+    """``ValueError`` naming ``coupling.operator`` unless it is one of :data:`OPERATORS`."""
+    if operator not in OPERATORS:
+        raise ValueError(
+            f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
+
+
+def unit_pressure_load(solid: LinearSolid, boundaries: Sequence[str]) -> FloatArray:
+    """The load vector (ndofs,) of a unit pressure on each of ``boundaries`` (the faces that
+    carry the reference pressure)."""
+    load = np.zeros(solid.ndofs)
+    for name in boundaries:
+        load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+    return load
+
+
 def interface_compliance(solid: LinearSolid, sampling: sp.spmatrix,
                          load: sp.spmatrix) -> FloatArray:
     """``S K⁻¹ G`` (dense) for a sampling ``S`` (k, ndofs_u) and a load ``G`` (ndofs, n) that
@@ -409,14 +428,12 @@ class FEWall(LinearFEWall, GapWall):
         self.shear_operator = (solid.boundary_shear_operator(boundary, self.x_m).tocsc()
                                if shear else None)
         self._shear_compliance: FloatArray | None = None
+        check_operator(operator)
         self.operator = operator
         self.solves = 0
         self._compliance: FloatArray | None = None
         if operator == "compliance":
             self._compliance = self.compliance_matrix()
-        elif operator not in ("direct", "auto"):
-            raise ValueError(
-                f"coupling.operator must be 'auto', 'compliance' or 'direct', got {operator!r}")
 
     def displacement(self, pressure_Pa: FloatArray,
                      shear_Pa: FloatArray | None = None) -> FloatArray:

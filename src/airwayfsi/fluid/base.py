@@ -13,6 +13,7 @@ differences). No capability is discovered by probing attributes.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal, Protocol, TypeAlias, runtime_checkable
 
@@ -228,23 +229,32 @@ def check_constriction(channel: Channel, model: str) -> None:
             "constriction")
 
 
+def _central_differences(model: FluidModel, values: FloatArray, steps: FloatArray,
+                         rebuild: Callable[[FloatArray], Channel],
+                         pressure_drop_Pa: float, outlet_pressure_Pa: float) -> FloatArray:
+    """``∂p_i/∂v_j`` (n, n) by central differences of the station values ``values`` (steps
+    ``steps``), ``rebuild`` making the channel of perturbed values: one pair of solves per
+    station."""
+    n = values.size
+    jac = np.empty((n, n))
+    for j in range(n):
+        vp, vm = values.copy(), values.copy()
+        vp[j] += steps[j]
+        vm[j] -= steps[j]
+        pp = model.solve(rebuild(vp), pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        pm = model.solve(rebuild(vm), pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
+        jac[:, j] = (pp - pm) / (2 * steps[j])
+    return jac
+
+
 def finite_difference_jacobian(
     model: FluidModel, channel: Channel, pressure_drop_Pa: float,
     outlet_pressure_Pa: float = 0.0, relative_step: float = 1e-7,
 ) -> FloatArray:
     """``∂p_i/∂h_j`` (Pa/m) by central differences, one pair of fluid solves per station."""
     h = channel.h_m
-    n = h.size
-    jac = np.empty((n, n))
-    for j in range(n):
-        dh = relative_step * h[j]
-        hp, hm = h.copy(), h.copy()
-        hp[j] += dh
-        hm[j] -= dh
-        pp = model.solve(channel.with_gap(hp), pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
-        pm = model.solve(channel.with_gap(hm), pressure_drop_Pa, outlet_pressure_Pa).pressure_Pa
-        jac[:, j] = (pp - pm) / (2 * dh)
-    return jac
+    return _central_differences(model, h, relative_step * h, channel.with_gap,
+                                pressure_drop_Pa, outlet_pressure_Pa)
 
 
 def finite_difference_streamwise_jacobian(
@@ -256,23 +266,15 @@ def finite_difference_streamwise_jacobian(
     the step is ``relative_step`` of the shorter neighbouring interval, so the stations stay
     ordered)."""
     x = channel.x_m
-    n = x.size
     gaps = np.diff(x)
     near = np.minimum(np.concatenate([[gaps[0]], gaps]), np.concatenate([gaps, [gaps[-1]]]))
-    jac = np.empty((n, n))
-    for j in range(n):
-        dx = relative_step * near[j]
-        xp, xm = x.copy(), x.copy()
-        xp[j] += dx
-        xm[j] -= dx
-        pp = model.solve(Channel(xp, channel.h_m, channel.width_m, channel.inlet_height_m,
-                                 channel.lower_wall_m), pressure_drop_Pa,
-                         outlet_pressure_Pa).pressure_Pa
-        pm = model.solve(Channel(xm, channel.h_m, channel.width_m, channel.inlet_height_m,
-                                 channel.lower_wall_m), pressure_drop_Pa,
-                         outlet_pressure_Pa).pressure_Pa
-        jac[:, j] = (pp - pm) / (2 * dx)
-    return jac
+
+    def moved(xs: FloatArray) -> Channel:
+        return Channel(xs, channel.h_m, channel.width_m, channel.inlet_height_m,
+                       channel.lower_wall_m)
+
+    return _central_differences(model, x, relative_step * near, moved,
+                                pressure_drop_Pa, outlet_pressure_Pa)
 
 
 def exact_pressure_jacobian(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,

@@ -112,6 +112,18 @@ def closest_points(points: FloatArray, polyline: FloatArray,
     return q, np.sqrt(d2[k, j]), j, tj
 
 
+def signed_distances(points: FloatArray, polyline: FloatArray, side: float = 1.0
+                     ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Signed distances (k,) of ``points`` (2, k) to an open polyline (2, m): positive on the
+    ``side`` of its direction (+1 left, −1 right), negative across it. Also returns the
+    closest points (2, k) and their parameter ``t ∈ [0, 1]`` along their segments (k,)."""
+    q, dist, seg, t = closest_points(points, polyline)
+    tangent = np.diff(polyline, axis=1)[:, seg]
+    r = points - q
+    cross = tangent[0] * r[1] - tangent[1] * r[0]
+    return np.asarray(np.where(cross * side < 0, -dist, dist)), q, t
+
+
 def local_thickness(polygon: FloatArray) -> FloatArray:
     """Local thickness (m) at each vertex of a counter-clockwise polygon (2, n).
 

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
 from .._version import __version__
 from ..errors import OutputError
+from .safe import _umask
 
 #: The first key of a journal's signature line.
 JOURNAL_KIND = "airwayfsi-study-journal"
@@ -77,16 +79,24 @@ class StudyJournal:
             if resume:
                 raise OutputError(f"--resume: there is no journal {path} to resume from")
             self.points = []
+            path.parent.mkdir(parents=True, exist_ok=True)  # as the results will be
             self._write_all([signature])
 
     def _write_all(self, lines: list[dict[str, Any]]) -> None:
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with tmp.open("w", encoding="utf-8") as fh:
-            for line in lines:
-                fh.write(json.dumps(line) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path)
+        # a fresh temporary name next to the journal (never a file someone else has there)
+        fd, name = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
+                                    dir=self.path.parent)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                for line in lines:
+                    fh.write(json.dumps(line) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.chmod(name, 0o666 & ~_umask())
+            os.replace(name, self.path)
+        except BaseException:
+            Path(name).unlink(missing_ok=True)
+            raise
 
     def append(self, point: dict[str, Any]) -> None:
         """Store one finished point (synced to disk before returning)."""

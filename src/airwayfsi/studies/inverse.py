@@ -11,6 +11,9 @@ of an exact-geometry wall). The unknown is ``θ = ln E``; Gauss–Newton steps
 ``θ ← θ − (Jᵀd)/(JᵀJ)``, with ``J = ∂d/∂θ`` by a central difference (two coupled solves), are
 halved until ``S`` decreases, and stop when the step is below ``tolerance``.
 
+A linear solid is built and factorised once: its displacement is ∝ 1/E at fixed ν, so each E
+rescales the wall's response (exact); a large-deformation solid is rebuilt for each E.
+
 The uncertainty is the linearised one: ``σ² = S/(m − 1)`` (the noise variance estimated from
 the misfit), ``var θ = σ² / (JᵀJ)``, and the interval ``E·exp(±z σ_θ)`` (``z = 1.96``: 95 %).
 """
@@ -19,15 +22,18 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
 from .._types import FloatArray
 from ..cases import build_case
+from ..cases.base import coupling_settings
 from ..config import Config, with_overrides
-from ..coupling import DeformedInterface
+from ..coupling import DeformedInterface, Wall, solve_coupled
 from ..errors import ConfigError, InverseError
-from ..geometry.polygon import closest_points
+from ..fluid.base import FluidSolution
+from ..geometry.polygon import signed_distances
 
 
 @dataclass(frozen=True)
@@ -67,11 +73,7 @@ class ModulusEstimate:
 def contour_distances(surface_m: FloatArray, points_m: FloatArray, side: float) -> FloatArray:
     """Signed distances (m) of ``points_m`` (2, m) to the polyline ``surface_m`` (2, n):
     positive on the ``side`` (+1 left, −1 right of the polyline's direction)."""
-    q, dist, seg, _ = closest_points(points_m, surface_m)
-    tangent = np.diff(surface_m, axis=1)[:, seg]
-    r = points_m - q
-    cross = tangent[0] * r[1] - tangent[1] * r[0]
-    return np.asarray(np.where(cross * side < 0, -dist, dist))
+    return signed_distances(points_m, surface_m, side)[0]
 
 
 def deformed_surface(config: Config, youngs_modulus_Pa: float
@@ -85,12 +87,66 @@ def deformed_surface(config: Config, youngs_modulus_Pa: float
         raise ConfigError("the modulus estimate needs wall.geometry = 'exact' (the deformed "
                           "surface itself)")
     sol = case.solve()
-    moved, across = wall.interface(sol.state_m)
+    moved, side = _airway_side(wall, sol.state_m)
+    rest = wall.interface(np.zeros(wall.state_size))[0]
+    return moved, np.asarray(rest), side
+
+
+def _airway_side(wall: DeformedInterface, state: FloatArray) -> tuple[FloatArray, float]:
+    """The moved stations (2, n) of ``state`` and the side (+1 left, −1 right) of their
+    direction on which the airway lies."""
+    moved, across = wall.interface(state)
     tangent = moved[:, 1] - moved[:, 0]
     to_gap = across[:, 0] - moved[:, 0]
     side = 1.0 if tangent[0] * to_gap[1] - tangent[1] * to_gap[0] > 0 else -1.0
-    rest = wall.interface(np.zeros(wall.state_size))[0]
-    return np.asarray(moved), np.asarray(rest), side
+    return np.asarray(moved), side
+
+
+class _ScaledWall:
+    """A linear-solid wall whose modulus is multiplied by ``1/factor``: its response (and
+    response Jacobian) times ``factor``, everything else the wall's own. Exact for a linear
+    solid at fixed ν, whose displacement is ∝ 1/E."""
+
+    def __init__(self, wall: Wall, factor: float) -> None:
+        self._wall = wall
+        self._factor = factor
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._wall, name)
+
+    def response(self, fluid: FluidSolution, state: FloatArray) -> FloatArray:
+        return self._factor * np.asarray(self._wall.response(fluid, state))
+
+    def response_jacobian(self, *args: Any, **kwargs: Any) -> FloatArray | None:
+        jac = self._wall.response_jacobian(*args, **kwargs)
+        return None if jac is None else self._factor * np.asarray(jac)
+
+
+def _surface_model(config: Config) -> Callable[[float], tuple[FloatArray, float]]:
+    """``E ↦ (deformed surface (2, n), airway side)``. A linear solid is built, meshed and
+    factorised once and its response rescaled by ``E_config/E``; a large-deformation solid is
+    rebuilt for every E (its response is not ∝ 1/E)."""
+    if config.material.model != "linear":
+        def rebuilt(e: float) -> tuple[FloatArray, float]:
+            surface, _, side = deformed_surface(config, e)
+            return surface, side
+        return rebuilt
+    case = build_case(config)
+    wall = case.wall
+    if not isinstance(wall, DeformedInterface):
+        raise ConfigError("the modulus estimate needs wall.geometry = 'exact' (the deformed "
+                          "surface itself)")
+    if config.coupling.strategy == "newton":
+        case.ensure_compliance()
+    e_ref = config.material.youngs_modulus_Pa
+    settings = coupling_settings(config.coupling)
+
+    def scaled(e: float) -> tuple[FloatArray, float]:
+        sol = solve_coupled(cast(Wall, _ScaledWall(wall, e_ref / e)), case.fluid,
+                            config.fluid.pressure_drop_Pa, config.fluid.outlet_pressure_Pa,
+                            settings, case.relaxation())
+        return _airway_side(wall, sol.state_m)
+    return scaled
 
 
 def estimate_modulus(config: Config, observed_m: FloatArray, initial_Pa: float | None = None,
@@ -123,11 +179,12 @@ def estimate_modulus(config: Config, observed_m: FloatArray, initial_Pa: float |
     theta = float(np.log(initial_Pa if initial_Pa is not None
                          else config.material.youngs_modulus_Pa))
     solves = 0
+    model = _surface_model(config)
 
     def residual(t: float) -> FloatArray:
         nonlocal solves
         solves += 1
-        surface, _, side = deformed_surface(config, float(np.exp(t)))
+        surface, side = model(float(np.exp(t)))
         return contour_distances(surface, pts, side)
 
     def jacobian(t: float) -> FloatArray:

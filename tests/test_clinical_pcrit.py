@@ -15,6 +15,7 @@ upstream pressure at which the flow ceases, the downstream pressure held) and th
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,7 @@ from airwayfsi.coupling import (
     solve_coupled,
     starling_fit,
 )
+from airwayfsi.coupling.relaxation import NewtonStrategy
 from airwayfsi.errors import ClosureError, ConvergenceError
 from airwayfsi.fluid import Bernoulli
 
@@ -250,20 +252,22 @@ def test_exact_wall_reopening_with_contact() -> None:
 
 
 def test_a_start_that_does_not_converge_from_rest_is_approached(palate: af.Case) -> None:
-    """With 30 coupling iterations the first-order velum at P_us = 0, ps = −600 Pa does not
-    converge from rest (it needs 35); lowering the downstream pressure in 8 steps, each state
-    started from the last, reaches the same state (each step needs at most 27)."""
+    """With 30 coupling iterations (and no Newton retry) the first-order velum at P_us = 0,
+    ps = −600 Pa does not converge from rest (it needs 35); lowering the downstream pressure
+    in 8 steps, each state started from the last, reaches the same state (each step needs at
+    most 27)."""
     from airwayfsi.coupling.clinical_pcrit import _approach, _solver
 
     few = CouplingSettings(max_iterations=30)
-    solve = _solver(palate.wall, palate.fluid, few, palate.relaxation)
+    solve = _solver(palate.wall, palate.fluid, few, palate.relaxation, newton_retry=False)
     point, sol, used = _approach(solve, 0.0, -600.0)
     assert sol is not None and used == 9 and "lowering the downstream" in point.note
     # the search with so few iterations stops where a solve first fails, far above the
     # closure, and says so
     from airwayfsi.io import clinical_pcrit_summary
 
-    early = clinical_pcrit(palate.wall, palate.fluid, -600.0, few, palate.relaxation)
+    early = clinical_pcrit(palate.wall, palate.fluid, -600.0, few, palate.relaxation,
+                           newton_retry=False)
     assert early.boundary.beyond == "no steady state" and not early.boundary.continuous
     warning = clinical_pcrit_summary(early)["warning"]
     assert warning is not None and "not a closure" in warning
@@ -271,3 +275,34 @@ def test_a_start_that_does_not_converge_from_rest_is_approached(palate: af.Case)
                          coupling_settings(palate.config.coupling), palate.relaxation())
     assert full.iterations > 30
     assert sol.fluid.flow_rate_m3_s == pytest.approx(full.fluid.flow_rate_m3_s, rel=1e-8)
+    # with the Newton retry (the wall with its compliance operator) the same 30 iterations
+    # per state find the Pcrit of the full iteration budget
+    palate.ensure_compliance()
+    retried = clinical_pcrit(palate.wall, palate.fluid, -600.0, few, palate.relaxation)
+    assert retried.boundary.beyond == "closed" and retried.boundary.continuous
+    assert retried.pressure_Pa == pytest.approx(-221.80, abs=0.01)
+
+
+def test_the_end_of_the_open_branch_does_not_depend_on_the_strategy() -> None:
+    """The soft in-vitro tube (E = 5 kPa, first-order wall) as the pressure drop grows: its
+    open branch ends at Δp = 1627.82 Pa (gap 0.52 mm; no steady state beyond). Aitken alone
+    stopped converging within its 200 iterations at 1558.8 Pa, and a march failure seen from a
+    state a whole step away ended the branch at 1624.0 Pa: with the Newton retry and the
+    re-test of the march's failure from the branch, the default strategy ends where Newton
+    does (to the bisection's 1e-3 Pa)."""
+    case = af.build_case(config_from_dict({
+        "case": "invitro", "material": {"youngs_modulus_Pa": 5e3},
+        "wall": {"geometry": "linearised"}}))
+    case.ensure_compliance()
+    settings = coupling_settings(case.config.coupling)
+    assert case.config.coupling.strategy == "aitken"
+    b = closing_upstream_pressure(case.wall, case.fluid, 0.0, 40.0, 4000.0, settings,
+                                  case.relaxation, steps=20)
+    newton = closing_upstream_pressure(
+        case.wall, case.fluid, 0.0, 40.0, 4000.0, replace(settings, max_iterations=30),
+        lambda: NewtonStrategy(), steps=20)
+    assert b.beyond == newton.beyond == "no steady state"
+    assert b.pressure_Pa == pytest.approx(newton.pressure_Pa, abs=2e-3)
+    assert 1627.0 < b.pressure_Pa < 1628.5
+    assert 0.5e-3 < b.gap_before_m < 0.55e-3
+    assert not b.continuous

@@ -57,7 +57,7 @@ pressure on its airway face).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -65,7 +65,7 @@ from .._types import FloatArray
 from ..errors import ClosureError, ContactError, ConvergenceError, PcritError, SolveError
 from ..fluid.base import FluidModel
 from .iteration import CoupledSolution, CouplingSettings, solve_coupled
-from .relaxation import Relaxation
+from .relaxation import NewtonStrategy, Relaxation
 from .walls import Wall
 
 
@@ -240,12 +240,48 @@ class ClinicalPcrit:
 Solver = Callable[[float, float, FloatArray | None], CoupledSolution]
 
 
+#: Iterations of the Newton retry of a state whose configured strategy ran out of iterations
+#: (Newton started from a neighbouring state of the search converges in 3–6).
+NEWTON_RETRY_ITERATIONS = 12
+
+
+def newton_retry_available(wall: Wall, settings: CouplingSettings) -> bool:
+    """Whether a state whose strategy ran out of iterations is retried with Newton: the wall
+    has its Jacobian (a linear solid with its compliance operator) and contact is off (the
+    Newton Jacobian does not include the contact)."""
+    return (not settings.contact and bool(getattr(wall, "supports_compliance", False))
+            and getattr(wall, "compliance", None) is not None)
+
+
 def _solver(wall: Wall, fluid: FluidModel, settings: CouplingSettings,
-            relaxation: Callable[[], Relaxation]) -> Solver:
+            relaxation: Callable[[], Relaxation], newton_retry: bool = True) -> Solver:
+    """A steady state at ``(P_us, ps)`` from ``start``. A state on which the configured strategy
+    runs out of iterations (:class:`~airwayfsi.errors.ConvergenceError`) is retried with
+    Newton from the same start, where the wall has its Jacobian
+    (:func:`newton_retry_available`): near the end of a branch a fixed-point iteration's
+    contraction tends to 1 and its iteration count grows without bound, so that where it stops
+    converging is a property of the strategy and its iteration budget, not of the airway (on
+    the in-vitro tube at E = 5 kPa, Aitken's 200 iterations ended the open branch 69 Pa, 4 %,
+    before Newton's and the continuation's end; ``tests/test_clinical_pcrit.py``). Only a state
+    that Newton does not reach either counts as having no steady state."""
+    retry = newton_retry and newton_retry_available(wall, settings)
+    newton = replace(settings, max_iterations=NEWTON_RETRY_ITERATIONS)
+
     def solve(upstream_Pa: float, downstream_Pa: float,
               start: FloatArray | None) -> CoupledSolution:
-        return solve_coupled(wall, fluid, upstream_Pa - downstream_Pa, downstream_Pa,
-                             settings, relaxation(), start)
+        dp = upstream_Pa - downstream_Pa
+        strategy = relaxation()
+        try:
+            return solve_coupled(wall, fluid, dp, downstream_Pa, settings, strategy, start)
+        except ConvergenceError as err:
+            if not retry or isinstance(strategy, NewtonStrategy):
+                raise
+            try:
+                return solve_coupled(wall, fluid, dp, downstream_Pa, newton,
+                                     NewtonStrategy(broyden=fluid.jacobian_kind
+                                                    == "approximate"), start)
+            except (ConvergenceError, ClosureError):
+                raise err from None
     return solve
 
 
@@ -325,27 +361,42 @@ def _branch_end(state: State, ps: float, start_p: float, start: CoupledSolution,
     points: list[UpstreamPoint] = []
     last_p, last = start_p, start
     step = (target_Pa - start_p) / steps
-    bad_p: float | None = None
-    bad: UpstreamPoint | None = None
-    for i in range(1, steps + 1):
-        p = start_p + i * step
-        count += 1
-        point, sol = state(p, last.state_m)
-        points.append(point)
-        if sol is None:
-            bad_p, bad = p, point
+    i = 0
+    while True:
+        bad_p: float | None = None
+        bad: UpstreamPoint | None = None
+        while i < steps:
+            i += 1
+            p = start_p + i * step
+            count += 1
+            point, sol = state(p, last.state_m)
+            points.append(point)
+            if sol is None:
+                bad_p, bad = p, point
+                break
+            last_p, last = p, sol
+        if bad_p is None or bad is None:
+            return last
+        march_bad = bad_p
+        while abs(bad_p - last_p) > xtol_Pa:
+            mid = 0.5 * (bad_p + last_p)
+            count += 1
+            point, sol = state(mid, last.state_m)
+            if sol is None:
+                bad_p, bad = mid, point
+            else:
+                last_p, last = mid, sol
+        if bad_p != march_bad:
             break
-        last_p, last = p, sol
-    if bad_p is None or bad is None:
-        return last
-    while abs(bad_p - last_p) > xtol_Pa:
-        mid = 0.5 * (bad_p + last_p)
+        # every state below the march's failure is on the branch: that failure was seen from a
+        # state a whole step away; seen again from one within xtol_Pa, it may be on the branch
+        # too (a start-dependent failure), and the march goes on from it
         count += 1
-        point, sol = state(mid, last.state_m)
+        point, sol = state(bad_p, last.state_m)
         if sol is None:
-            bad_p, bad = mid, point
-        else:
-            last_p, last = mid, sol
+            bad = point
+            break
+        last_p, last = bad_p, sol
     p_end, continuous = last_p, False
     value = measure(last)
     if value < small:
@@ -385,11 +436,13 @@ def _boundary(solve: Solver, ps: float, open_p: float, open_sol: CoupledSolution
 def closing_upstream_pressure(
     wall: Wall, fluid: FluidModel, downstream_Pa: float, start_Pa: float, target_Pa: float,
     settings: CouplingSettings, relaxation: Callable[[], Relaxation], steps: int = 16,
-    xtol_Pa: float = 1e-3, continuous_fraction: float = 0.01,
+    xtol_Pa: float = 1e-3, continuous_fraction: float = 0.01, newton_retry: bool = True,
 ) -> ClosureBoundary:
     """Where the open steady states end along ``P_us`` from ``start_Pa`` towards
     ``target_Pa``, ``ps = downstream_Pa`` held (module docstring). Towards higher ``P_us``
     it is the closing pressure of a hypopnea turning into apnea as the pressure drop grows.
+    With ``newton_retry`` a state on which the strategy runs out of iterations is retried with
+    Newton where the wall allows it (:func:`newton_retry_available`).
 
     Raises
     ------
@@ -398,7 +451,7 @@ def closing_upstream_pressure(
         (the message names the range).
     """
     _check(steps, xtol_Pa, continuous_fraction)
-    solve = _solver(wall, fluid, settings, relaxation)
+    solve = _solver(wall, fluid, settings, relaxation, newton_retry)
     point, sol = _attempt(solve, start_Pa, downstream_Pa, None)
     if sol is None:
         raise PcritError(f"closing pressure: the state at P_us = {start_Pa:.6g} Pa (ps = "
@@ -503,6 +556,7 @@ def clinical_pcrit(
     relaxation: Callable[[], Relaxation], start_Pa: float = 0.0, highest_Pa: float = 2000.0,
     steps: int = 16, branch_points: int = 12, xtol_Pa: float = 1e-3,
     limited_below: float = 0.5, slope_step_Pa: float | None = None,
+    newton_retry: bool = True,
 ) -> ClinicalPcrit:
     """The clinical Pcrit with ``ps = downstream_Pa`` held (module docstring).
 
@@ -510,7 +564,8 @@ def clinical_pcrit(
     is not open there, ``P_us`` is raised in ``steps`` equal steps up to ``highest_Pa`` until
     it is. ``branch_points`` states between that open pressure and Pcrit (excluded) carry the
     downstream slope (a one-sided difference in ``ps`` of ``slope_step_Pa``, default 1 % of
-    ``P_us − ps``) for the Starling fit.
+    ``P_us − ps``) for the Starling fit. ``newton_retry`` as for
+    :func:`closing_upstream_pressure`.
 
     Raises
     ------
@@ -529,7 +584,7 @@ def clinical_pcrit(
                          f"pcrit.upstream_start_Pa ({start_Pa:.6g} Pa)")
     if branch_points < 3:
         raise ValueError(f"pcrit.branch_points must be >= 3, got {branch_points!r}")
-    solve = _solver(wall, fluid, settings, relaxation)
+    solve = _solver(wall, fluid, settings, relaxation, newton_retry)
     first, sol, count = _approach(solve, start_Pa, ps)
     tried = [first]
     p_open = start_Pa

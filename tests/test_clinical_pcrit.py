@@ -306,3 +306,23 @@ def test_the_end_of_the_open_branch_does_not_depend_on_the_strategy() -> None:
     assert 1627.0 < b.pressure_Pa < 1628.5
     assert 0.5e-3 < b.gap_before_m < 0.55e-3
     assert not b.continuous
+
+
+@pytest.mark.slow
+def test_large_deformation_palate_pcrit() -> None:
+    """The neo-Hookean velum (exact geometry), ps = −600 Pa: its start at P_us = 0 is reached
+    (by lowering the downstream pressure where it does not converge from rest) and the search
+    runs to closure. Measured: the gap closes continuously at P_us = −228.5 Pa, the Starling
+    fit over its 10 flow-limited points gives −216.1 Pa (r² 0.997; 57 coupled solves; the
+    linear solid on the same wall closes at −178.6 Pa)."""
+    case = af.build_case(config_from_dict({"case": "palate",
+                                           "material": {"model": "neo-hookean"}}))
+    result = case.pcrit()
+    b = result.boundary
+    assert b.beyond == "closed" and b.continuous
+    assert -232.0 < result.pressure_Pa < -225.0
+    fit = result.starling
+    assert fit is not None and -222.0 < fit.pcrit_Pa < -210.0
+    assert fit.r_squared > 0.98
+    assert len(fit.upstream_pressures_Pa) >= 8
+    assert result.evaluations <= 70

@@ -123,3 +123,46 @@ def test_shell_section_belongs_to_its_case_and_the_collapse_bound_is_3D_over_R3(
     assert ring_buckling_pressure_Pa(e, nu, t, r) == pytest.approx(3 * d / r**3, rel=1e-14)
     # just inside the bound is accepted (p_cr = 3.82 Pa for the defaults)
     config_from_dict({"case": "invitro-shell", "shell": {"pre_pressure_Pa": -3.8}})
+
+
+def test_graded_ring_mesh_matches_the_gmsh_mesh_with_under_half_the_wall_nodes(
+        shell: InVitroShellCase) -> None:
+    """``shell.mesh = "graded"``: a structured polar grid, cells stretched along the ring away
+    from the constriction (8 times their radial size). Measured at 5 Pa: 14.975 % narrowing on
+    233 wall nodes (600 triangles), 14.963 % with the top cells halved and the far cells half as
+    long (461 nodes), against 15.07 % on the gmsh mesh of the fixture (525 nodes; 641 on the
+    default one); the water core's area held to round-off as on the gmsh mesh."""
+    def narrowing(case: af.Case) -> tuple[float, int]:
+        sol = case.solve(5.0)
+        assert sol.converged
+        return 1 - sol.constriction_height_m / sol.constriction_height_rest_m, sol.iterations
+
+    graded = af.build_case(config_from_dict({"case": "invitro-shell",
+                                             "shell": {"mesh": "graded"}}))
+    fine = af.build_case(config_from_dict({"case": "invitro-shell", "mesh": {
+        "size_min_m": 5e-5}, "shell": {"mesh": "graded", "cell_aspect": 4.0}}))
+    assert isinstance(graded, InVitroShellCase)
+    n_graded, n_gmsh = graded.wall.n_nodes, shell.wall.n_nodes  # type: ignore[attr-defined]
+    assert n_graded < 0.5 * n_gmsh  # 233 against 525 (641 on the default gmsh mesh)
+    a, its = narrowing(graded)
+    b, _ = narrowing(fine)
+    c, _ = narrowing(shell)
+    assert its <= 6
+    assert abs(a - b) < 2e-3 * b  # the graded meshes: 0.08 % apart
+    assert abs(a - c) < 1.5e-2 * c  # against the gmsh mesh: 0.6 %
+    core = graded.water_core(graded.solid_state(graded.solve(5.0)))
+    assert abs(core["linearised_area_change_after_sealing_m2"]) <= 1e-12 * core["area_rest_m2"]
+
+
+def test_graded_ring_grid_is_symmetric_and_has_the_boundary_ends_as_vertices() -> None:
+    from airwayfsi.geometry import ring_angles_graded
+
+    theta = ring_angles_graded(12.5e-3, 1e-4, 1.2e-3, 3e-3)
+    for a in (0.0, 0.5 * np.pi, np.pi, 1.5 * np.pi):
+        assert np.min(np.abs(theta - a)) < 1e-12
+    upper = theta[theta <= np.pi]
+    assert np.allclose(np.sort(np.pi - upper), upper, atol=1e-12)
+    d = np.diff(upper) * 12.5e-3
+    assert d.min() == pytest.approx(1e-4, rel=0.02) and d.max() <= 1.2e-3 * 1.02
+    with pytest.raises(ConfigError, match="shell.cell_aspect"):
+        config_from_dict({"case": "invitro-shell", "shell": {"cell_aspect": 0.5}})

@@ -482,6 +482,16 @@ class ShellConfig(_Section):
         "the core's area is then conserved and the water pressure rises or falls from it. Must "
         "be above −p_cr = −3D/R³ (D = E t³/(12(1−ν²)), R the mid-surface radius): a lower one "
         "collapses the ring.")
+    mesh: Literal["graded", "gmsh"] = Field(
+        "gmsh", description="graded: a structured polar grid, ceil(t / mesh.size_max_m) (at "
+        "least 2) cells through the wall, cells along the ring of mesh.size_min_m at the "
+        "constriction growing (from mesh.refine_distance_m to four times it) to "
+        "shell.cell_aspect times the radial cell size; gmsh: isotropic triangles of at most "
+        "t/2 everywhere.")
+    cell_aspect: float = Field(
+        8.0, ge=1.0, le=50.0, description="graded mesh: the length along the ring of the cells "
+        "far from the constriction over their size through the wall (-); capped where a "
+        "cell's curved diagonal would bow by more than 0.2 of its radial size.")
 
 
 def ring_buckling_pressure_Pa(youngs_modulus_Pa: float, poisson_ratio: float,

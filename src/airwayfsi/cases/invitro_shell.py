@@ -30,7 +30,7 @@ from .._types import FloatArray
 from ..config import Config
 from ..coupling import CoupledSolution
 from ..coupling.exact_wall import ExactFEWall, FlatWall
-from ..geometry import InVitroShellGeometry, mesh_ring
+from ..geometry import InVitroShellGeometry, mesh_ring, mesh_ring_graded
 from ..solid import ElasticMaterial, FilledCavitySolid, LinearElasticSolid, SolidState
 from .base import Case, check_mesh_budget, make_cache, make_fluid
 
@@ -85,8 +85,15 @@ def build_invitro_shell(config: Config) -> InVitroShellCase:
     # an upper bound away from the graded corners: the ring in triangles of size_min_m
     check_mesh_budget(ring_area / (np.sqrt(3.0) / 4.0 * m.size_min_m**2), m)
     t0 = time.perf_counter()
-    mesh = mesh_ring(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m,
-                     m.corner_size_m, m.corner_grading)
+    if config.shell.mesh == "graded":
+        t = geometry.thickness_m
+        n_across = max(2, int(np.ceil(t / m.size_max_m - 1e-9)))
+        mesh = mesh_ring_graded(geometry, n_across, m.size_min_m,
+                                max(m.size_min_m, config.shell.cell_aspect * t / n_across),
+                                m.refine_distance_m)
+    else:
+        mesh = mesh_ring(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m,
+                         m.corner_size_m, m.corner_grading)
     t1 = time.perf_counter()
     material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
     base = LinearElasticSolid(mesh, material, clamped=["clamped"],

@@ -13,7 +13,14 @@ Reading and writing the geometry files is :mod:`airwayfsi.io.inputs`.
 """
 
 from .invitro import InVitroGeometry, InVitroShellGeometry
-from .mesh import mesh_contour, mesh_invitro, mesh_ring, mesh_ring_structured
+from .mesh import (
+    mesh_contour,
+    mesh_invitro,
+    mesh_ring,
+    mesh_ring_graded,
+    mesh_ring_structured,
+    ring_angles_graded,
+)
 
 __all__ = ["InVitroGeometry", "InVitroShellGeometry", "mesh_contour", "mesh_invitro",
-           "mesh_ring", "mesh_ring_structured"]
+           "mesh_ring", "mesh_ring_graded", "mesh_ring_structured", "ring_angles_graded"]

@@ -442,10 +442,76 @@ def mesh_ring_structured(geometry: InVitroShellGeometry, n_across: int,
     if not (isinstance(n_around, int) and n_around >= 8 and n_around % 4 == 0):
         raise GeometryError(f"n_around must be an integer >= 8 and a multiple of 4, got "
                             f"{n_around!r}")
+    return _polar_ring(geometry, n_across, 2.0 * np.pi * np.arange(n_around) / n_around)
+
+
+def ring_angles_graded(radius_m: float, size_top_m: float, size_far_m: float,
+                       refine_distance_m: float) -> FloatArray:
+    r"""Angles (rad, increasing in [0, 2π)) of a polar ring grid graded towards its top.
+
+    Along the upper half the cell length (arc length at radius ``radius_m``) is
+    ``size_top_m`` within ``refine_distance_m`` of the top (θ = π/2) and grows linearly with
+    the arc distance to ``size_far_m`` at four times it, as the size field of
+    :func:`mesh_ring`; the lower half (the clamped cradle) has cells of ``size_far_m``. Each
+    quarter's cells are scaled to fill it exactly, so 0, π/2, π and 3π/2 are grid angles (the
+    ends of ``"wetted"`` and ``"clamped"``), and the grid is symmetric about the vertical.
+    """
+    if not 0 < size_top_m <= size_far_m:
+        raise GeometryError(f"the ring's cell lengths must satisfy 0 < top ({size_top_m!r} m) "
+                            f"<= far ({size_far_m!r} m)")
+    quarter = 0.5 * np.pi * radius_m
+
+    def size(s: float) -> float:
+        if s <= refine_distance_m:
+            return size_top_m
+        f = min((s - refine_distance_m) / (3.0 * refine_distance_m), 1.0)
+        return size_top_m + f * (size_far_m - size_top_m)
+
+    s = [0.0]
+    while s[-1] < quarter:
+        s.append(s[-1] + size(s[-1]))
+    if len(s) > 2 and (s[-1] - quarter) > 0.5 * (s[-1] - s[-2]):
+        s.pop()  # the last cell would be less than half its length: merge it
+    arc = np.asarray(s) * (quarter / s[-1])  # from the top (0) to the side (quarter)
+    upper_right = 0.5 * np.pi - arc / radius_m  # π/2 down to 0
+    n_low = max(2, int(np.ceil(quarter / size_far_m)))
+    lower = np.pi + 0.5 * np.pi * np.arange(2 * n_low) / n_low  # π .. 2π (excluded)
+    theta = np.concatenate([upper_right[::-1], (np.pi - upper_right[::-1])[::-1][1:], lower[1:]])
+    return np.asarray(np.sort(np.unique(np.round(theta, 15))))
+
+
+def mesh_ring_graded(geometry: InVitroShellGeometry, n_across: int, size_top_m: float,
+                     size_far_m: float, refine_distance_m: float) -> skfem.MeshTri2:
+    """Mesh the latex ring with a structured polar grid graded towards its top (no gmsh).
+
+    ``n_across`` cells through the wall; the angles of :func:`ring_angles_graded` around (cell
+    length ``size_top_m`` at the constriction, ``size_far_m`` far from it, which may be many
+    times the wall's thickness: the cells are stretched along the ring, where the solution
+    varies slowly, instead of isotropic triangles of the wall's half-thickness everywhere;
+    ``size_far_m`` is capped where a cell's curved diagonal would bow by more than 0.2 of the
+    radial cell size, ``R·sqrt(1.6 t / (n_across R))``).
+    Otherwise as :func:`mesh_ring_structured` (the same boundaries, mid-nodes on the circles).
+    """
+    if not (isinstance(n_across, int) and n_across >= MIN_ELEMENTS_ACROSS):
+        raise GeometryError(f"n_across must be an integer >= {MIN_ELEMENTS_ACROSS} (cells "
+                            f"through the wall), got {n_across!r}")
+    # a cell's diagonal follows the polar map, so it bows by its sagitta R Δθ²/8; beyond about a
+    # quarter of the radial cell size the isoparametric map of the long cells is near-singular
+    # (it failed at 0.4 of it, at 2.4 mm cells through a 0.3 mm wall): keep it to 0.2
+    r = geometry.radius_m
+    far = min(size_far_m, r * np.sqrt(1.6 * geometry.thickness_m / (n_across * r)))
+    theta = ring_angles_graded(r, min(size_top_m, far), far, refine_distance_m)
+    return _polar_ring(geometry, n_across, theta)
+
+
+def _polar_ring(geometry: InVitroShellGeometry, n_across: int,
+                theta: FloatArray) -> skfem.MeshTri2:
+    """The polar grid of ``n_across`` radial cells and the angles ``theta`` (rad, increasing in
+    [0, 2π)), each cell split into two quadratic triangles, mid-nodes at the polar midpoints."""
+    n_around = int(theta.size)
     cx, cy = geometry.centre_m
     r_in, t = geometry.inner_radius_m, geometry.thickness_m
     radii = r_in + t * np.arange(n_across + 1) / n_across
-    theta = 2.0 * np.pi * np.arange(n_around) / n_around
     rr, tt = np.meshgrid(radii, theta, indexing="ij")  # vertex (i, j) -> i * n_around + j
     p = np.vstack([cx + (rr * np.cos(tt)).ravel(), cy + (rr * np.sin(tt)).ravel()])
     ii, jj = np.meshgrid(np.arange(n_across), np.arange(n_around), indexing="ij")

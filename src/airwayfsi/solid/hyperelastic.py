@@ -122,6 +122,7 @@ from scipy.sparse.linalg import LinearOperator, SuperLU, eigsh, splu
 from skfem.helpers import ddot, dot, grad
 
 from ..errors import InputError, InvertedElementError, LoadStepError, SolveError
+from ._cell_assembly import CellAssembly
 from .base import PressureFunction, Solid, SolidState
 from .linear import (
     FACET_INTORDER,
@@ -1038,6 +1039,8 @@ class HyperelasticSolid:
         self._centroids = mesh.p[:, mesh.t].mean(axis=1)  # vertices of each cell (m)
         #: Tangent factorisations done (each Newton iteration does one).
         self.factorizations = 0
+        # the cell integrals of the forms below, all basis-function pairs at once
+        self._cells = CellAssembly(self.basis_u, self.basis_p)
         self._chord_lu: tuple[_EquilibratedLU, float] | None = None
 
     # ------------------------------------------------------------------ Solid protocol
@@ -1162,7 +1165,7 @@ class HyperelasticSolid:
     def _gradient(self, u: np.ndarray) -> np.ndarray:
         """The displacement gradient ``H = F − I`` at the cell quadrature points,
         shape ``(2, 2, nelements, nqp)``."""
-        return np.asarray(self.basis_u.interpolate(u).grad)
+        return self._cells.gradient(u)  # = basis_u.interpolate(u).grad
 
     def _inversion(self, H: np.ndarray) -> _Inversion | None:
         J = 1.0 + _det_minus_one(H)
@@ -1307,11 +1310,10 @@ class HyperelasticSolid:
         inv = self._inversion(H)
         if inv is not None:
             return inv
-        p_q = None if p is None or self.basis_p is None else np.asarray(
-            self.basis_p.interpolate(p))
+        p_q = None if p is None or self.basis_p is None else self._cells.interpolate_p(p)
         c = _constitutive(self.material, H, p_q, tangent=False)
         R = np.zeros(self.ndofs)
-        R[: self.ndofs_u] = _stress_form.assemble(self.basis_u, P=c.P)
+        R[: self.ndofs_u] = self._cells.stress_vector(c.P)  # _stress_form
         f_new = self._follower_loads(new, u)
         f_old = self._follower_loads(old, u)
         R -= t * f_new + (1.0 - t) * f_old
@@ -1322,12 +1324,12 @@ class HyperelasticSolid:
         rel = _ratio(float(np.linalg.norm(R[self._free_u])), ref)
         scale = 0.0
         if self.basis_p is not None and p is not None and self._compliance is not None:
-            g_part = _constraint_form.assemble(self.basis_p, g=c.g)
+            g_part = -self._cells.p_vector(c.g)  # _constraint_form
             p_part = self._compliance @ p
             R[self.ndofs_u:] = g_part + p_part
             R[self.dirichlet_dofs] = 0.0
             fp = self._free_p - self.ndofs_u
-            scale = max(float(np.linalg.norm(_abs_form.assemble(self.basis_p, f=c.g)[fp])),
+            scale = max(float(np.linalg.norm(self._cells.p_vector(np.abs(c.g))[fp])),
                         float(np.linalg.norm(p_part[fp])))
             rel = max(rel, _ratio(float(np.linalg.norm(R[self._free_p])), scale))
         return _Evaluation(x=x, residual=R, relative=rel, H=H, p_q=p_q,
@@ -1338,14 +1340,15 @@ class HyperelasticSolid:
                  old: _LoadGroup) -> sp.csr_matrix:
         """``dR/dx`` at an evaluated state (material + geometric + load stiffness)."""
         c = _constitutive(self.material, ev.H, ev.p_q, tangent=True)
-        K_uu = sp.csr_matrix(_tangent_form.assemble(self.basis_u, A=c.A))
+        assert c.A is not None
+        K_uu = self._cells.tangent_matrix(c.A)  # _tangent_form
         for coef, group in ((t, new), (1.0 - t, old)):
             D = self._follower_derivative(group)
             if D is not None and coef != 0.0:
                 K_uu = K_uu - coef * D
         if self.basis_p is None:
             return K_uu
-        B = _coupling_form.assemble(self.basis_u, self.basis_p, G=c.G)
+        B = self._cells.coupling_matrix(c.G)  # _coupling_form
         return sp.csr_matrix(sp.bmat([[K_uu, B.T], [B, self._compliance]]))
 
     def _loads(self, load: np.ndarray | None, pressures: Sequence[PressureLoad] | PressureLoad,
@@ -1644,8 +1647,8 @@ class HyperelasticSolid:
                                        + self._inversion_message(start), start.element,
                                        start.centroid, start.det_F, 0.0)
         u0 = x[: self.ndofs_u]
-        floor = float(np.linalg.norm(_stress_form.assemble(
-            self.basis_u, P=_constitutive(self.material, start.H, start.p_q, False).P
+        floor = float(np.linalg.norm(self._cells.stress_vector(
+            _constitutive(self.material, start.H, start.p_q, False).P
         )[self._free_u])) if np.any(u0) else 0.0
         floor = floor if floor > 0.0 else 1.0
 

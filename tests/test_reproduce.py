@@ -270,3 +270,47 @@ def test_full_run_matches_stored_numbers(tmp_path: Path) -> None:
                 assert got[case][k] == pytest.approx(v, abs=tol), (case, k)
             else:
                 assert got[case][k] == pytest.approx(v, rel=1e-9), (case, k)
+
+
+@pytest.mark.parametrize("model", ["linear", "neo-hookean"])
+def test_the_state_at_a_modulus_is_the_state_at_a_scaled_pressure_drop(model: str) -> None:
+    """Not from the code: with stresses homogeneous of degree 1 in E (fixed ν) and the
+    Bernoulli pressure ∝ Δp at a fixed shape, the narrowing at (E, Δp) is the one at
+    (E/4, Δp/4), each solved from rest on its own case (to the coupling tolerance; measured
+    9e-14 linear, 0 neo-Hookean on the coarse mesh). The viscous loss (∝ φ ∝ √Δp), an outlet
+    pressure or another case's loads break it, and :func:`scales_with_modulus` says so."""
+    from airwayfsi.reproduce.runs import scales_with_modulus
+
+    def narrowing_at(e: float, dp: float, **fluid: object) -> float:
+        cfg = config_from_dict({**COARSE, "material": {"model": model, "youngs_modulus_Pa": e},
+                                "fluid": {"pressure_drop_Pa": dp, **fluid}})
+        return narrowing(af.build_case(cfg).solve())
+
+    a, b = narrowing_at(2e4, 600.0), narrowing_at(5e3, 150.0)
+    assert a > 0.05 and b == pytest.approx(a, rel=1e-9)
+    assert scales_with_modulus(config_from_dict(COARSE))
+    viscous = config_from_dict({**COARSE, "fluid": {"viscous_loss": True}})
+    assert not scales_with_modulus(viscous)
+    assert not scales_with_modulus(config_from_dict({"case": "palate"}))
+    assert not scales_with_modulus(config_from_dict({**COARSE, "fluid": {
+        "outlet_pressure_Pa": -100.0}}))
+
+
+def test_moduli_scan_is_the_solves_from_rest() -> None:
+    """The reproduction's Young's-modulus scan (one case at the smallest modulus swept over
+    Δp·E_min/E, each point from the last) gives the narrowings of one case per modulus solved
+    from rest, to the coupling tolerance (measured ≤ 8e-12 relative on the coarse mesh, ≤ 1.2e-10
+    on the default one over the reproduction's six moduli)."""
+    from airwayfsi.reproduce import runs
+
+    cfg = config_from_dict(COARSE)
+    moduli = np.array([2e5, 1e4])
+    for model in ("linear", "neo-hookean"):
+        n, outcomes = runs.moduli_scan(cfg, model, moduli)
+        assert outcomes == ["converged"] * 2
+        for e, got in zip(moduli, n, strict=True):
+            d = cfg.model_dump()
+            d["material"].update(model=model, youngs_modulus_Pa=float(e))
+            ref = narrowing(af.build_case(config_from_dict(d)).solve())
+            assert got == pytest.approx(ref, rel=1e-8), (model, e)
+    assert n[-1] > 0.1  # 10 kPa: a large deformation

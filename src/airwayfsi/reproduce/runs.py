@@ -228,6 +228,57 @@ def _narrowing(sol: CoupledSolution) -> float:
     return 1.0 - sol.constriction_height_m / sol.constriction_height_rest_m
 
 
+def scales_with_modulus(cfg: Config) -> bool:
+    """Whether the steady state at (E, Δp) is exactly the one at (E', Δp·E'/E) (same
+    displacement, same narrowing), E and E' two Young's moduli at the same ν.
+
+    Every solid law here (linear, neo-Hookean, Mooney–Rivlin at a fixed fraction, SVK) has
+    stresses homogeneous of degree 1 in (μ, λ), both ∝ E at fixed ν: its equilibrium under a
+    load f at E is its equilibrium under f·E'/E at E'. The Bernoulli wall pressure without the
+    viscous loss, with ps = 0 and no extraluminal pressure, is ``Δp`` times a function of the
+    shape: ``p(x) = Δp (1/A_s² − 1/A(x)²)/(1/A_s² − 1/A0²)`` upstream of the jet, 0 past it. The
+    in-vitro case has no other load (no gravity, no reference pressure)."""
+    f = cfg.fluid
+    return (cfg.case == "invitro" and f.model == "bernoulli" and not f.viscous_loss
+            and f.outlet_pressure_Pa == 0.0 and not f.tissue_pressure_Pa)
+
+
+def moduli_scan(cfg: Config, model: str, moduli: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """The narrowing ``1 − h_c/h_c,rest`` (-) of ``cfg``'s case at its Δp for each Young's
+    modulus of ``moduli`` (Pa) with the solid ``model``, and each value's outcome (NaN and the
+    reason where it failed).
+
+    Where :func:`scales_with_modulus` holds, one case at the smallest modulus E' is swept over
+    the pressure drops Δp·E'/E, in increasing order (the moduli decreasing), each point started
+    from the last one's state (:meth:`~airwayfsi.cases.Case.sweep`: secant predictor, the
+    large-deformation solid's last equilibrium and factorised tangent): the same steady states
+    as one case per modulus solved from rest, to the coupling tolerance. Otherwise one case per
+    modulus, each solved from rest."""
+    data = cfg.model_dump()
+    n = np.full(moduli.size, np.nan)
+    if scales_with_modulus(cfg) and moduli.size and np.all(moduli > 0):
+        e_ref = float(np.min(moduli))
+        data["material"].update(model=model, youngs_modulus_Pa=e_ref)
+        order = np.argsort(-moduli, kind="stable")
+        dps = cfg.fluid.pressure_drop_Pa * e_ref / moduli[order]
+        swept = build_case(config_from_dict(data)).sweep(dps).points
+        outcome = [""] * moduli.size
+        for k, point in zip(order, swept, strict=True):
+            outcome[k] = point.outcome
+            if point.solution is not None:
+                n[k] = _narrowing(point.solution)
+        return n, outcome
+    outcomes: list[str] = []
+    for i, e in enumerate(moduli):
+        data["material"].update(model=model, youngs_modulus_Pa=float(e))
+        try:
+            n[i] = _narrowing(build_case(config_from_dict(data)).solve())
+            outcomes.append("converged")
+        except CouplingError as err:
+            outcomes.append(err.outcome)
+    return n, outcomes
+
+
 def solid_model_comparison(runs: dict[str, CaseRun], settings: ReproduceSettings,
                            progress: Callable[[str], None]) -> list[SolidModelComparison]:
     """Every Bernoulli case's Δp sweep again with the large-deformation solid, and the in-vitro
@@ -252,17 +303,10 @@ def solid_model_comparison(runs: dict[str, CaseRun], settings: ReproduceSettings
             continue
         progress(f"{label}: both solids over E at Table 1")
         moduli = np.asarray(settings.large_deformation_moduli_Pa, dtype=float)
-        n = {"linear": np.full(moduli.size, np.nan), model: np.full(moduli.size, np.nan)}
-        outcomes: dict[str, list[str]] = {"linear": [], model: []}
-        for i, e in enumerate(moduli):
-            for m in n:
-                d = run.config.model_dump()
-                d["material"].update(model=m, youngs_modulus_Pa=float(e))
-                try:
-                    n[m][i] = _narrowing(build_case(config_from_dict(d)).solve())
-                    outcomes[m].append("converged")
-                except CouplingError as err:
-                    outcomes[m].append(err.outcome)
+        n: dict[str, np.ndarray] = {}
+        outcomes: dict[str, list[str]] = {}
+        for m in ("linear", model):
+            n[m], outcomes[m] = moduli_scan(run.config, m, moduli)
         out.append(SolidModelComparison(
             label, "youngs_modulus_Pa", model, moduli, n["linear"], n[model],
             outcomes["linear"], outcomes[model], settings.parting_threshold,

@@ -19,7 +19,7 @@ import numpy as np
 
 from .._types import FloatArray
 from ..errors import ClosureError, CouplingError, SolveError
-from ..fluid.base import FluidModel
+from ..fluid.base import Channel, FluidModel, FluidSolution, Jacobian, JacobianKind
 from .iteration import CoupledSolution, CouplingSettings, safe_step, solve_coupled
 from .relaxation import Relaxation
 from .walls import Wall
@@ -197,6 +197,55 @@ def flow_limitation_of_curve(dp: FloatArray, q: FloatArray, q_rigid: FloatArray,
             "verdict": verdict}
 
 
+class _RigidOnce:
+    """``fluid`` with one solve remembered: the rigid channel ``rest`` at ``Δp``, ``ps``.
+
+    A sweep solves the rigid channel for each point's rigid flow rate (before the coupling, to
+    report a model that fails there), and :func:`~airwayfsi.coupling.iteration.solve_coupled`
+    solves it again for its solution's; with this the second call returns the first one's
+    result (the same arguments, so the same numbers) instead of solving again (an RNS/P solve
+    is a root find of about four marches). Every other call goes to ``fluid``."""
+
+    def __init__(self, fluid: FluidModel, rest: Channel, pressure_drop_Pa: float,
+                 outlet_pressure_Pa: float, solution: FluidSolution) -> None:
+        self.fluid = fluid
+        self._key = (rest, float(pressure_drop_Pa), float(outlet_pressure_Pa))
+        self._solution = solution
+
+    @property
+    def name(self) -> str:
+        return self.fluid.name
+
+    @property
+    def jacobian_kind(self) -> JacobianKind:
+        return self.fluid.jacobian_kind
+
+    def _is_rest(self, channel: Channel, pressure_drop_Pa: float,
+                 outlet_pressure_Pa: float) -> bool:
+        rest, dp, ps = self._key
+        lower, lower_rest = channel.lower_wall_m, rest.lower_wall_m
+        return (float(pressure_drop_Pa) == dp and float(outlet_pressure_Pa) == ps
+                and channel.width_m == rest.width_m
+                and channel.inlet_height_m == rest.inlet_height_m
+                and np.array_equal(channel.x_m, rest.x_m) and np.array_equal(channel.h_m, rest.h_m)
+                and (lower is None) == (lower_rest is None)
+                and (lower is None or lower_rest is None or np.array_equal(lower, lower_rest)))
+
+    def solve(self, channel: Channel, pressure_drop_Pa: float,
+              outlet_pressure_Pa: float = 0.0) -> FluidSolution:
+        if self._is_rest(channel, pressure_drop_Pa, outlet_pressure_Pa):
+            return self._solution
+        return self.fluid.solve(channel, pressure_drop_Pa, outlet_pressure_Pa)
+
+    def solve_flow_rate(self, channel: Channel, flow_rate_m3_s: float,
+                        outlet_pressure_Pa: float = 0.0) -> FluidSolution:
+        return self.fluid.solve_flow_rate(channel, flow_rate_m3_s, outlet_pressure_Pa)
+
+    def pressure_jacobian(self, channel: Channel, pressure_drop_Pa: float,
+                          outlet_pressure_Pa: float = 0.0) -> Jacobian:
+        return self.fluid.pressure_jacobian(channel, pressure_drop_Pa, outlet_pressure_Pa)
+
+
 def pressure_range(minimum_Pa: float, maximum_Pa: float, points: int) -> FloatArray:
     """Evenly spaced Δp values (Pa) from ``minimum_Pa`` to ``maximum_Pa`` inclusive."""
     if not 0 <= minimum_Pa < maximum_Pa:
@@ -242,9 +291,9 @@ def sweep(
         return safe_step(wall, d1, guess, safety.gap_keep_fraction,
                          safety.max_step_halvings)[0]
 
-    def attempt(dp: float) -> CoupledSolution:
+    def attempt(dp: float, model: FluidModel = fluid) -> CoupledSolution:
         relaxation = relaxation_factory() if relaxation_factory else None
-        return solve_coupled(wall, fluid, dp, outlet_pressure_Pa, settings, relaxation,
+        return solve_coupled(wall, model, dp, outlet_pressure_Pa, settings, relaxation,
                              predictor(dp))
 
     for dp in dps:
@@ -261,7 +310,8 @@ def sweep(
         spent = 0
         message = ""
         try:
-            sol = attempt(float(dp))
+            sol = attempt(float(dp), _RigidOnce(fluid, rest, float(dp), outlet_pressure_Pa,
+                                                rigid))
             spent = sol.iterations
         except CouplingError as err:
             spent += err.iterations

@@ -73,7 +73,7 @@ def lame(n: int, nu: float) -> tuple[float, float]:
     """(relative L2 error of u, max relative error of the vertex pressure) on n × 2n × n."""
     mesh = extrude_mesh(quarter_annulus(n, 2 * n), np.linspace(0.0, L_M, n + 1))
     solid = LinearElasticSolid3D(mesh, ElasticMaterial(E_PA, nu), clamped=[], roller=ROLLERS)
-    state = solid.solve(solid.pressure_load("outer", lambda x, y, z: np.full_like(x, P_PA)))
+    state = solid.solve(solid.pressure_load_xyz("outer", lambda x, y, z: np.full_like(x, P_PA)))
     basis = skfem.CellBasis(mesh, solid.basis_u.elem, intorder=6)
 
     @skfem.Functional
@@ -121,7 +121,7 @@ def test_band_operator_sums_to_pressure_load() -> None:
                                  lazy=True)
     G = solid.band_pressure_operator("outer", np.linspace(-B_M, B_M, 7),
                                      np.linspace(0.0, L_M, 3))
-    ref = solid.pressure_load("outer", lambda x, y, z: np.ones_like(x))
+    ref = solid.pressure_load_xyz("outer", lambda x, y, z: np.ones_like(x))
     assert G.shape == (solid.ndofs, 14)
     np.testing.assert_allclose(G @ np.ones(14), ref, atol=1e-12 * np.abs(ref).max())
     with pytest.raises(ValueError, match="one band"):

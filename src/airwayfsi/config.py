@@ -493,6 +493,26 @@ def ring_buckling_pressure_Pa(youngs_modulus_Pa: float, poisson_ratio: float,
     return 3.0 * d / mid_radius_m**3
 
 
+class Tube3DConfig(_Section):
+    """The 3D in-vitro tube (case = "invitro-3d"): the cylinder spanning the pipe's width
+    (geometry.width_m), clamped on its lower half and its two end faces, the fluid as spanwise
+    strips of the 1D model at the same Δp."""
+
+    n_strips: int = Field(8, ge=1, le=64, description="Spanwise strips of the fluid, each a 1D "
+                          "channel of width geometry.width_m / n_strips along its centre line "
+                          "(-).")
+    layers_per_strip: int = Field(2, ge=2, le=16, description="Layers of tetrahedra across "
+                                  "each strip (even: the strip's centre line is a mesh level) "
+                                  "(-).")
+
+    @model_validator(mode="after")
+    def _even(self) -> Tube3DConfig:
+        if self.layers_per_strip % 2:
+            raise ValueError(f"layers_per_strip must be even (the strip's centre line is a mesh "
+                             f"level), got {self.layers_per_strip}")
+        return self
+
+
 class WallConfig(_Section):
     """How the fluid sees the deformed wall."""
 
@@ -537,14 +557,25 @@ SHELL_DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 
+#: Defaults of the 3D in-vitro tube where they differ from the in-vitro ones: a coarse
+#: cross-section (the 3D solid's unknowns grow with its square), no corner grading, and the
+#: first-order gap the strips sample.
+INVITRO3D_DEFAULTS: dict[str, dict[str, Any]] = {
+    "mesh": {"size_min_m": 1.5e-3, "size_max_m": 4.0e-3, "corner_size_m": 0.0},
+    "wall": {"geometry": "linearised"},
+}
+
+
 class Config(_Section):
     """A complete case."""
 
-    case: Literal["invitro", "invitro-shell", "palate"] = Field(
+    case: Literal["invitro", "invitro-shell", "invitro-3d", "palate"] = Field(
         "invitro", description="Which geometry: invitro (the cylinder as one solid, as the "
-        "paper), invitro-shell (a latex ring around a water core), palate.")
+        "paper), invitro-shell (a latex ring around a water core), invitro-3d (the cylinder as "
+        "a 3D tube across the pipe, the fluid as spanwise strips), palate.")
     geometry: GeometryConfig = GeometryConfig()
     shell: ShellConfig = ShellConfig()
+    tube3d: Tube3DConfig = Tube3DConfig()
     palate: PalateConfig = PalateConfig()
     material: MaterialConfig = MaterialConfig()
     fluid: FluidConfig = FluidConfig()
@@ -561,7 +592,8 @@ class Config(_Section):
     @model_validator(mode="before")
     @classmethod
     def _case_defaults(cls, data: Any) -> Any:
-        defaults = {"palate": PALATE_DEFAULTS, "invitro-shell": SHELL_DEFAULTS}
+        defaults = {"palate": PALATE_DEFAULTS, "invitro-shell": SHELL_DEFAULTS,
+                    "invitro-3d": INVITRO3D_DEFAULTS}
         if isinstance(data, dict) and data.get("case") in defaults:
             data = dict(data)
             for section, values in defaults[str(data["case"])].items():
@@ -599,6 +631,21 @@ class Config(_Section):
                              f"water core's area constraint is implemented for the linear "
                              f"solid), got {m.model!r}")
 
+    def _check_tube3d(self) -> None:
+        """The 3D tube: linear Taylor–Hood, the first-order gap, no wall shear or contact."""
+        m = self.material
+        if m.model != "linear" or m.element != "taylor-hood":
+            raise ValueError(f"case = 'invitro-3d' needs material.model = 'linear' and "
+                             f"material.element = 'taylor-hood' (the 3D solid), got "
+                             f"{m.model!r} and {m.element!r}")
+        if self.wall.geometry != "linearised":
+            raise ValueError("case = 'invitro-3d' needs wall.geometry = 'linearised' (the strips "
+                             "sample the first-order gap d = u_y − y′u_x on their centre lines)")
+        if self.fluid.apply_wall_shear:
+            raise ValueError("fluid.apply_wall_shear is not implemented for case = 'invitro-3d'")
+        if self.coupling.contact:
+            raise ValueError("coupling.contact is not implemented for case = 'invitro-3d'")
+
     @model_validator(mode="after")
     def _sweep_mach(self) -> Config:
         check_mach(self.study.pressure_drop_max_Pa, self.fluid.density_kg_m3,
@@ -616,6 +663,10 @@ class Config(_Section):
             raise ValueError("[shell] applies to case = 'invitro-shell' only")
         if self.case == "invitro-shell":
             self._check_shell()
+        if self.case != "invitro-3d" and self.tube3d != Tube3DConfig():
+            raise ValueError("[tube3d] applies to case = 'invitro-3d' only")
+        if self.case == "invitro-3d":
+            self._check_tube3d()
         if self.case == "palate" and self.fluid.apply_wall_shear:
             raise ValueError("fluid.apply_wall_shear is implemented for case = 'invitro' only")
         if self.fluid.apply_wall_shear and self.wall.geometry == "exact":
@@ -725,9 +776,10 @@ def with_overrides(config: Config, overrides: dict[str, Any]) -> Config:
 def example_toml(case: str = "invitro") -> str:
     """A commented example case file listing every parameter with its default and meaning."""
     titles = {"invitro": "the in-vitro setup", "invitro-shell": "the in-vitro setup as a latex "
-              "ring around a water core", "palate": "the soft palate (velum) case"}
-    skip = {"invitro": {"palate", "shell"}, "invitro-shell": {"palate"},
-            "palate": {"geometry", "shell"}}
+              "ring around a water core", "invitro-3d": "the in-vitro setup as a 3D tube with "
+              "spanwise flow strips", "palate": "the soft palate (velum) case"}
+    skip = {"invitro": {"palate", "shell", "tube3d"}, "invitro-shell": {"palate", "tube3d"},
+            "invitro-3d": {"palate", "shell"}, "palate": {"geometry", "shell", "tube3d"}}
     if case not in titles:
         raise ConfigError(f"unknown case {case!r}; available: {', '.join(titles)} (and the "
                           "example profiles channel, walls)")

@@ -3,6 +3,7 @@
 ==================  ========================================================================
 ``"invitro"``       :mod:`.invitro`: the paper's water-filled latex cylinder in a rigid pipe
 ``"invitro-shell"`` :mod:`.invitro_shell`: the same, a latex ring around a water core
+``"invitro-3d"``    :mod:`.invitro3d`: the cylinder as a 3D tube, the fluid as spanwise strips
 ``"palate"``        :mod:`.palate`: the soft palate facing the posterior pharyngeal wall
 ==================  ========================================================================
 
@@ -14,6 +15,7 @@ the solids and the coupling are not edited.
 from ..config import Config
 from .base import Case, CaseBuilder, coupling_settings, make_cache, make_fluid
 from .invitro import InVitroCase, build_invitro
+from .invitro3d import Tube3DCase, build_invitro_3d
 from .invitro_shell import InVitroShellCase, build_invitro_shell
 from .palate import PalateCase, build_palate
 
@@ -21,6 +23,7 @@ from .palate import PalateCase, build_palate
 BUILDERS: dict[str, CaseBuilder] = {
     "invitro": build_invitro,
     "invitro-shell": build_invitro_shell,
+    "invitro-3d": build_invitro_3d,
     "palate": build_palate,
 }
 
@@ -57,8 +60,10 @@ __all__ = [
     "InVitroCase",
     "InVitroShellCase",
     "PalateCase",
+    "Tube3DCase",
     "build_case",
     "build_invitro",
+    "build_invitro_3d",
     "build_invitro_shell",
     "build_palate",
     "coupling_settings",

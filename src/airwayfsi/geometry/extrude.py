@@ -136,3 +136,37 @@ def extrude_mesh(section: skfem.MeshTri1, z_levels_m: FloatArray) -> skfem.MeshT
         for i, name in enumerate(names):
             boundaries[name] = side_facets[which == i]
     return replace(quad, doflocs=doflocs, _boundaries=boundaries)
+
+
+def tube_levels(width_m: float, n_strips: int, layers_per_strip: int
+                ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The spanwise levels of the in-vitro tube across a pipe of width ``W``.
+
+    The tube spans ``−W/2 ≤ z ≤ W/2``, cut into ``n_strips`` strips of equal width, each of
+    ``layers_per_strip`` (even) layers of elements, so that the strips' edges and their centre
+    lines ``z_j`` are vertex levels of the mesh.
+
+    Returns
+    -------
+    levels : (n_strips·layers_per_strip + 1,) array
+        Vertex levels (m).
+    edges : (n_strips + 1,) array
+        Strip edges (m).
+    centres : (n_strips,) array
+        Strip centre lines ``z_j`` (m).
+
+    Raises
+    ------
+    GeometryError
+        If ``width_m`` is not > 0, ``n_strips`` < 1 or ``layers_per_strip`` not even and ≥ 2.
+    """
+    if not (np.isfinite(width_m) and width_m > 0):
+        raise GeometryError(f"the tube's length (the pipe's width) must be > 0 m, got "
+                            f"{width_m!r}")
+    if n_strips < 1 or layers_per_strip < 2 or layers_per_strip % 2:
+        raise GeometryError(f"n_strips must be >= 1 and layers_per_strip even and >= 2, got "
+                            f"{n_strips} and {layers_per_strip}")
+    levels = np.linspace(-0.5 * width_m, 0.5 * width_m, n_strips * layers_per_strip + 1)
+    edges = levels[::layers_per_strip].copy()
+    centres = levels[layers_per_strip // 2::layers_per_strip].copy()
+    return levels, edges, centres

@@ -206,6 +206,9 @@ def write_vtu(path: Path, solid: Solid, state: SolidState,
     import meshio
 
     mesh = solid.mesh
+    if mesh.dim() == 3:
+        write_vtu_3d(path, solid, state)
+        return
     u_vert, p_vert = solid.vertex_fields(state)
     quadratic = mesh.doflocs.shape[1] > mesh.nvertices
     if solid.element != "p1" and quadratic:
@@ -231,6 +234,35 @@ def write_vtu(path: Path, solid: Solid, state: SolidState,
     for name, (points, values) in (surface_fields or {}).items():
         m.point_data[name] = _surface_field(np.asarray(nodes), np.asarray(points),
                                             np.asarray(values), name)
+    m.write(path, file_format="vtu")
+
+
+#: The vertex pairs of a VTK (meshio ``tetra10``) cell's edge nodes 4–9.
+_TETRA10_EDGES = ((0, 1), (1, 2), (0, 2), (0, 3), (1, 3), (2, 3))
+
+
+def write_vtu_3d(path: Path, solid: Solid, state: SolidState) -> None:
+    """A tetrahedral solid as ``tetra10`` cells at its (curved) geometry nodes, with the P2
+    displacement (m) at every node and the P1 solid pressure (Pa) at the vertices (the mean of
+    the ends at the edge nodes)."""
+    import meshio
+
+    mesh, b = solid.mesh, solid.basis_u
+    u = np.asarray(state.displacement)
+    _, p_vert = solid.vertex_fields(state)
+    nv = mesh.nvertices
+    edges = mesh.edges  # (2, nedges), sorted pairs
+    keys = edges[0].astype(np.int64) * nv + edges[1]
+    order = np.argsort(keys)
+    cols = [mesh.t[i] for i in range(4)]
+    for a, c in _TETRA10_EDGES:
+        lo, hi = np.minimum(mesh.t[a], mesh.t[c]), np.maximum(mesh.t[a], mesh.t[c])
+        cols.append(nv + order[np.searchsorted(keys[order], lo.astype(np.int64) * nv + hi)])
+    dofs = np.hstack((b.nodal_dofs, b.edge_dofs))  # (3, nv + nedges)
+    points = b.doflocs[:, dofs[0]].T
+    pres = np.concatenate([p_vert, 0.5 * (p_vert[edges[0]] + p_vert[edges[1]])])
+    m = meshio.Mesh(points, [("tetra10", np.vstack(cols).T)],
+                    point_data={"displacement_m": u[dofs].T, "solid_pressure_Pa": pres})
     m.write(path, file_format="vtu")
 
 

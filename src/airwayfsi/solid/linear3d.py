@@ -191,10 +191,10 @@ class LinearElasticSolid3D(LinearElasticSolid):
         """Displacement basis on boundary facets (quadrature order ``FACET_INTORDER``)."""
         return skfem.FacetBasis(self.mesh, self._elem_u, facets=facets, intorder=FACET_INTORDER)
 
-    def pressure_load(self, boundary: str, pressure: PressureFunction3D  # type: ignore[override]
-                      ) -> np.ndarray:
+    def pressure_load_xyz(self, boundary: str, pressure: PressureFunction3D) -> np.ndarray:
         r"""Consistent load (N) of the traction ``t = −p(x, y, z) n`` on ``boundary``:
-        :math:`f_i = \int_\Gamma -p\,n\cdot\phi_i\,dA`, shape ``(ndofs,)``."""
+        :math:`f_i = \int_\Gamma -p\,n\cdot\phi_i\,dA`, shape ``(ndofs,)``. (The inherited
+        :meth:`pressure_load` takes a ``p(x, y)`` constant along ``z``.)"""
         fb = self._facet_basis(boundary)
         x = np.asarray(fb.global_coordinates())
         p = np.broadcast_to(np.asarray(pressure(x[0], x[1], x[2]), dtype=float), x.shape[1:])

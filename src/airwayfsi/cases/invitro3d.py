@@ -1,0 +1,199 @@
+"""The in-vitro case in 3D (``case = "invitro-3d"``): the cylinder as a tube spanning the pipe.
+
+The paper's cylinder (radius R, resting on the lower wall, gap hc under the flat upper wall at
+``H0 = 2R + hc``) extruded across the pipe's width ``W = geometry.width_m`` (25 mm by default,
+the square pipe of model-defaults §1), ``−W/2 ≤ z ≤ W/2``. **Assumed supports**: the lower half
+of the tube (y < R) lies clamped in its cradle as in 2D, and the tube is clamped on both end
+faces, where it meets the pipe's side walls ("fixed at its two ends"). Linear Taylor–Hood
+tetrahedra (:class:`~airwayfsi.solid.linear3d.LinearElasticSolid3D`) on the 2D cross-section
+mesh (``[mesh]``, coarser by default: :data:`~airwayfsi.config.INVITRO3D_DEFAULTS`) extruded
+in ``tube3d.n_strips × tube3d.layers_per_strip`` layers.
+
+The fluid is ``n_strips`` spanwise strips of the configured 1D model at the common Δp
+(:mod:`airwayfsi.coupling.strips`), each with the first-order gap of its centre line; the flow
+rate is the sum of the strips'. :meth:`Tube3DCase.solve` returns a
+:class:`~airwayfsi.coupling.CoupledSolution` for the summary and the plots: the profile of the
+strip with the narrowest gap (at mid-span) and the total flow rates; every strip's result is in
+``strips.csv`` and the summary's ``tube3d`` entry.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Literal
+
+import numpy as np
+
+from .._types import FloatArray
+from ..config import Config
+from ..coupling import CoupledSolution
+from ..coupling.strips import StripSolution, StripWall, solve_strips
+from ..errors import ConfigError
+from ..geometry import InVitroGeometry, mesh_invitro
+from ..geometry.extrude import extrude_mesh, tube_levels
+from ..geometry.mesh import estimate_triangles
+from ..io.results import ExtraFiles
+from ..solid import ElasticMaterial, SolidState
+from ..solid.linear3d import LinearElasticSolid3D
+from .base import Case, check_mesh_budget, coupling_settings, make_cache, make_fluid
+
+#: The end faces and the cradle: the tube's clamped boundaries.
+CLAMPED = ("clamped", "end_lo", "end_hi")
+
+
+@dataclass
+class Tube3DCase(Case):
+    """The 3D in-vitro tube; ``wall`` is a :class:`~airwayfsi.coupling.strips.StripWall`."""
+
+    geometry: InVitroGeometry
+    #: The strips' last steady state (for :meth:`solid_state`, :meth:`report`, :meth:`files`).
+    last: StripSolution | None = None
+
+    @property
+    def strips(self) -> StripWall:
+        """The wall, typed."""
+        assert isinstance(self.wall, StripWall)
+        return self.wall
+
+    def thickness(self) -> tuple[FloatArray, FloatArray]:
+        """The cross-section's outline and its thickness, the diameter 2R (m)."""
+        r = self.geometry.radius_m
+        th = np.linspace(0.0, 2.0 * np.pi, 181)[:-1]
+        return np.vstack([r * np.cos(th), r * (1.0 + np.sin(th))]), np.full(th.size, 2.0 * r)
+
+    def solve_strips(self, pressure_drop_Pa: float | None = None) -> StripSolution:
+        """The strips' coupled steady state at Δp (default the configured one)."""
+        dp = self.config.fluid.pressure_drop_Pa if pressure_drop_Pa is None else pressure_drop_Pa
+        if self.config.coupling.strategy == "newton":
+            self.ensure_compliance()
+        self.last = solve_strips(self.strips, self.fluid, dp, self.config.fluid.outlet_pressure_Pa,
+                                 coupling_settings(self.config.coupling), self.relaxation())
+        return self.last
+
+    def solve(self, pressure_drop_Pa: float | None = None,
+              initial_displacement_m: np.ndarray | None = None) -> CoupledSolution:
+        """The strips' steady state (:meth:`solve_strips`) as a
+        :class:`~airwayfsi.coupling.CoupledSolution`: the narrowest strip's profile, the total
+        flow rates (``initial_displacement_m`` is not used)."""
+        return self.as_coupled(self.solve_strips(pressure_drop_Pa))
+
+    def as_coupled(self, sol: StripSolution) -> CoupledSolution:
+        """The narrowest strip's profile with the total flow rates (module docstring)."""
+        w = self.strips
+        d = sol.state_m.reshape(w.n_strips, -1)
+        h_rest = w.h_rest_m.reshape(w.n_strips, -1)
+        j = int(np.argmin(np.min(h_rest - d, axis=1)))
+        gap = h_rest[j] - d[j]
+        i = int(np.argmin(gap))
+        fluid = replace(sol.fluids[j], flow_rate_m3_s=sol.flow_rate_m3_s)
+        rigid = replace(sol.rigid[j], flow_rate_m3_s=sol.rigid_flow_rate_m3_s)
+        return CoupledSolution(
+            pressure_drop_Pa=sol.pressure_drop_Pa, x_m=w.x_m, h_rest_m=h_rest[j], gap_m=gap,
+            displacement_m=d[j], fluid=fluid, rigid=rigid, state_m=sol.state_m,
+            constriction_x_m=float(w.x_m[i]), constriction_height_m=float(gap[i]),
+            constriction_height_rest_m=float(np.min(h_rest[j])), iterations=sol.iterations,
+            residuals=sol.residuals, strategy=sol.strategy)
+
+    def _unsupported(self, what: str) -> ConfigError:
+        return ConfigError(f"case = 'invitro-3d': {what} is not implemented for the strips "
+                           "(airwayfsi run solves one steady state)")
+
+    def sweep(self, *args: Any, **kwargs: Any) -> Any:
+        """Not implemented for the strips (ConfigError)."""
+        raise self._unsupported("a Δp sweep")
+
+    def trace(self, *args: Any, **kwargs: Any) -> Any:
+        """Not implemented for the strips (ConfigError)."""
+        raise self._unsupported("continuation")
+
+    def passive_pcrit(self, *args: Any, **kwargs: Any) -> Any:
+        """Not implemented for the strips (ConfigError)."""
+        raise self._unsupported("the passive Pcrit")
+
+    def pcrit(self, *args: Any, **kwargs: Any) -> Any:
+        """Not implemented for the strips (ConfigError)."""
+        raise self._unsupported("the clinical Pcrit")
+
+    def solid_state(self, solution: CoupledSolution) -> SolidState:
+        """The 3D solid state of the last strips' solution (the wall pressure of every strip
+        on its band)."""
+        if self.last is None:
+            raise ValueError("solid_state: solve the case first")
+        return self.strips.state(self.last.pressure_Pa - self.strips.tissue_pressure_Pa)
+
+    def strip_table(self, sol: StripSolution) -> dict[str, Any]:
+        """Per strip: centre ``z`` (m), flow rate (m³/s, deformed and rigid), narrowest gap (m)
+        and its ``x`` (m)."""
+        w = self.strips
+        gaps = (w.h_rest_m - sol.state_m).reshape(w.n_strips, -1)
+        return {"strip": np.arange(w.n_strips), "z_m": w.strip_centres_m,
+                "flow_rate_m3_s": np.array([f.flow_rate_m3_s for f in sol.fluids]),
+                "flow_rate_rigid_m3_s": np.array([f.flow_rate_m3_s for f in sol.rigid]),
+                "constriction_height_m": gaps.min(axis=1),
+                "constriction_x_m": w.x_m[np.argmin(gaps, axis=1)]}
+
+    def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
+        """The ``tube3d`` entry: strips, mesh, the largest |u| (m) and the strips' table."""
+        if self.last is None:
+            return {"warnings": []}
+        w = self.strips
+        u = state.displacement[self.solid.basis_u.nodal_dofs]
+        return {"tube3d": {
+            "length_m": w.width_m, "n_strips": w.n_strips, "strip_width_m": w.strip_width_m,
+            "stations_per_strip": int(w.x_m.size), "supports": list(CLAMPED),
+            "max_displacement_m": float(np.max(np.linalg.norm(u, axis=0))),
+            "strips": {k: np.asarray(v).tolist() for k, v in self.strip_table(self.last).items()},
+        }, "warnings": []}
+
+    def files(self, solution: CoupledSolution, state: SolidState) -> ExtraFiles | None:
+        """``strips.csv`` (:meth:`strip_table`) and ``strip_profiles.csv`` (every strip's
+        stations, gaps and pressures)."""
+        if self.last is None:
+            return None
+        w, sol = self.strips, self.last
+        m = w.x_m.size
+        profiles = {"strip": np.repeat(np.arange(w.n_strips), m),
+                    "z_m": np.repeat(w.strip_centres_m, m), "x_m": np.tile(w.x_m, w.n_strips),
+                    "h_rest_m": w.h_rest_m, "h_m": w.h_rest_m - sol.state_m,
+                    "p_Pa": sol.pressure_Pa,
+                    "p_rigid_Pa": np.concatenate([f.pressure_Pa for f in sol.rigid])}
+        return ExtraFiles(tables={"strips.csv": self.strip_table(sol),
+                                  "strip_profiles.csv": profiles})
+
+
+def tube_mesh(config: Config) -> tuple[Any, FloatArray, FloatArray]:
+    """The tube's mesh and its strips' edges and centre lines (m)."""
+    g, m, t = config.geometry, config.mesh, config.tube3d
+    geometry = InVitroGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m)
+    levels, edges, centres = tube_levels(g.width_m, t.n_strips, t.layers_per_strip)
+    th = np.linspace(0.0, 2.0 * np.pi, 181)[:-1]
+    disk = np.vstack([g.radius_m * np.cos(th), g.radius_m * (1.0 + np.sin(th))])
+    triangles = estimate_triangles(disk, m.size_min_m, m.size_max_m, (0.0, 2.0 * g.radius_m),
+                                   m.refine_distance_m)
+    check_mesh_budget(3.0 * triangles * (levels.size - 1), m)
+    section = mesh_invitro(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m)
+    return extrude_mesh(section, levels), edges, centres
+
+
+def build_invitro_3d(config: Config) -> Tube3DCase:
+    """Mesh and assemble the tube, build the strips' wall (its compliance when configured)."""
+    g = config.geometry
+    geometry = InVitroGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m)
+    t0 = time.perf_counter()
+    mesh, edges, centres = tube_mesh(config)
+    t1 = time.perf_counter()
+    material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
+    solid = LinearElasticSolid3D(mesh, material, clamped=list(CLAMPED), lazy=True)
+    t2 = time.perf_counter()
+    xf = config.mesh.fluid_extent * geometry.radius_m
+    operator: Literal["auto", "direct"] = (
+        "direct" if config.coupling.operator == "direct" else "auto")
+    wall = StripWall(solid, "wetted", geometry.channel_height_m, geometry.wall_slope, (-xf, xf),
+                     edges, centres, geometry.width_m, geometry.channel_height_m, operator)
+    wall.tissue_pressure_Pa = config.fluid.tissue_pressure_Pa or 0.0
+    case = Tube3DCase(config, geometry, mesh, solid, wall, make_fluid(config.fluid),
+                      {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling))
+    if config.coupling.operator != "direct":
+        case.ensure_compliance()  # the 3D system has more unknowns than a solve-per-iteration pays
+    return case

@@ -85,6 +85,13 @@ def test_uniform_strip_pressures_are_one_strip() -> None:
     u1 = one.state(p).displacement
     np.testing.assert_allclose(d4, (four.sampling @ u1).reshape(4, -1), rtol=1e-9,
                                atol=1e-9 * np.abs(d4).max())
+    # strip j's pressure loads its band only
+    z = four.solid.basis_u.doflocs[2]
+    m = four.x_m.size
+    for j in range(4):
+        rows = np.unique(four.load_operator[:, j * m:(j + 1) * m].nonzero()[0])
+        lo, hi = four.strip_edges_m[j], four.strip_edges_m[j + 1]
+        assert rows.size and np.all((z[rows] >= lo - 1e-12) & (z[rows] <= hi + 1e-12))
     # symmetric about mid-span to discretisation error (the prism split is not symmetric)
     assert np.max(np.abs(d4[0] - d4[3])) < 0.05 * np.abs(d4).max()
 

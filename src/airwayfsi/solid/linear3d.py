@@ -51,7 +51,8 @@ def taylor_hood_blocks(basis_u: skfem.CellBasis, basis_p: skfem.CellBasis, lam: 
                                            tuple[sp.csr_matrix, sp.csr_matrix]]:
     r"""The blocks ``((A, Bᵀ), (B, C))`` of the mixed system, assembled from the scalar P2
     gradients in one contraction per block (scikit-fem's form assembly loops over the 30 × 30
-    pairs of vector basis functions in Python, 20 times slower on tetrahedra):
+    pairs of vector basis functions in Python: 11.5 s against 1.9 s for the whole solid at 30k
+    unknowns, benchmarks/RESULTS.md §14):
 
     .. math::
 

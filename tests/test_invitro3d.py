@@ -3,8 +3,8 @@
 * the strips' load operators add up: uniform strip pressures give the load, the solid state
   and the centre-line gaps of one strip across the whole width;
 * a long tube approaches the 2D plane-strain in-vitro case at mid-span (the same cross-section
-  mesh): the coupled narrowing of the mid-span strip differs from the 2D one by less than 1 %
-  at W = 8R, ten times less than at W = 4R;
+  mesh): the coupled narrowing of the mid-span strip differs from the 2D one by 0.30 % at
+  W = 8R (1.5 % at 4R), its largest gap reduction by 0.49 % (4.9 % at 4R);
 * the case end to end (``airwayfsi run``: summary, strips.csv, a tetra10 solid.vtu), and the
   configuration's errors name the field.
 """
@@ -53,21 +53,27 @@ def strip_wall(width_m: float, n_strips: int, layers: int,
 
 
 @cache
-def narrowing_2d() -> float:
-    """The 2D plane-strain case's largest coupled gap reduction (m) on the same section."""
+def narrowing_2d() -> tuple[float, float]:
+    """The 2D plane-strain case's coupled narrowing at the constriction ``hc − h_c`` and its
+    largest gap reduction (m), on the same section."""
     solid = LinearElasticSolid(section(), MATERIAL, clamped=["clamped"])  # type: ignore[arg-type]
     wall = FEWall(solid, "wetted", GEOMETRY.channel_height_m, GEOMETRY.wall_slope, (-XF, XF),
                   GEOMETRY.width_m, GEOMETRY.channel_height_m, "compliance")
-    return float(solve_coupled(wall, FLUID, 600.0).displacement_m.max())
+    sol = solve_coupled(wall, FLUID, 600.0)
+    return (sol.constriction_height_rest_m - sol.constriction_height_m,
+            float(sol.displacement_m.max()))
 
 
 @cache
-def mid_span_ratio(width_over_radius: float, n_strips: int, layers: int) -> float:
-    """Mid-span strip's coupled narrowing over the 2D one."""
+def mid_span_ratio(width_over_radius: float, n_strips: int, layers: int) -> tuple[float, float]:
+    """The mid-span strip's coupled narrowing at the constriction and largest gap reduction,
+    over the 2D ones."""
     wall = strip_wall(width_over_radius * R, n_strips, layers)
     sol = solve_strips(wall, FLUID, 600.0, 0.0, CouplingSettings(), AitkenRelaxation())
-    d = sol.state_m.reshape(n_strips, -1)
-    return float(d[n_strips // 2].max()) / narrowing_2d()
+    d = sol.state_m.reshape(n_strips, -1)[n_strips // 2]
+    h = wall.h_rest_m.reshape(n_strips, -1)[n_strips // 2] - d
+    narrowing, largest = narrowing_2d()
+    return (float(np.min(wall.h_rest_m) - np.min(h)) / narrowing, float(d.max()) / largest)
 
 
 def test_uniform_strip_pressures_are_one_strip() -> None:
@@ -107,17 +113,23 @@ def test_compliance_operator_equals_direct_solves() -> None:
 
 @pytest.mark.slow
 def test_long_tube_approaches_plane_strain_at_mid_span() -> None:
-    """Mid-span narrowing of a tube clamped at both ends over the 2D plane-strain one, same
-    2.5/5 mm section, one strip, layers of R/4 (3.1 mm), Δp = 600 Pa. Measured:
+    """The mid-span strip of a tube clamped at both ends against the 2D plane-strain case, same
+    2.5/5 mm section, one strip, layers of R/4 (3.1 mm), Δp = 600 Pa. Measured (ratios 3D/2D):
 
-        W/R      2       4       6       8       12
-        ratio    0.6061  0.9514  1.0074  1.0049  0.9988
+        W/R                           2       4       6       8
+        narrowing hc − h_c            0.9509  1.0154  1.0071  1.0030
+        largest gap reduction         0.6061  0.9514  1.0074  1.0049
 
-    (the end effect decays with an overshoot, as elastic end effects do). Asserted: within 1 %
-    at W = 8R, and ten times closer than at W = 4R (about 20 s)."""
+    (the end effect decays with an overshoot, as elastic end effects do; the largest gap
+    reduction is at the steep sides, x = ±0.95R, nearer the clamped cradle). Asserted: both
+    within 1 % at W = 8R and closer than at W = 4R (about 20 s)."""
     short, long_ = mid_span_ratio(4.0, 1, 16), mid_span_ratio(8.0, 1, 32)
-    assert abs(long_ - 1.0) < 0.01
-    assert abs(long_ - 1.0) < 0.2 * abs(short - 1.0)
+    for k, factor in ((0, 0.3), (1, 0.2)):
+        assert abs(long_[k] - 1.0) < 0.01
+        assert abs(long_[k] - 1.0) < factor * abs(short[k] - 1.0)
+    default = mid_span_ratio(2.0, 1, 8)  # the default 25 mm tube: W = 2R
+    assert 0.93 < default[0] < 0.97
+    assert 0.55 < default[1] < 0.65
 
 
 def test_strips_flow_rate_is_the_sum_and_converges() -> None:

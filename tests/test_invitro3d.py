@@ -182,3 +182,26 @@ def test_run_writes_3d_results(tmp_path: Path) -> None:
     assert np.abs(mesh.point_data["displacement_m"]).max() == pytest.approx(
         summary["tube3d"]["max_displacement_m"], rel=0.2)
     assert (out / "strips.csv").is_file() and (out / "strip_profiles.csv").is_file()
+
+
+def test_sweep_warm_starts_and_refuses_pcrit() -> None:
+    """A Δp sweep of the strips: each point from the last, the same steady state as from rest,
+    the flow rate rising with Δp; Pcrit is refused naming the case."""
+    from airwayfsi.cases import build_case
+
+    case = build_case(config_from_dict({
+        "case": "invitro-3d", "mesh": {"size_min_m": COARSE[0], "size_max_m": COARSE[1]},
+        "tube3d": {"n_strips": 2}, "coupling": {"cache": False}}))
+    result = case.sweep([200.0, 400.0, 600.0])
+    assert [p.outcome for p in result.points] == ["converged"] * 3
+    q = result.column("flow_rate_m3_s")
+    assert np.all(np.diff(q) > 0)
+    cold = case.solve(600.0)
+    warm = result.points[-1].solution
+    assert warm is not None
+    np.testing.assert_allclose(warm.state_m, cold.state_m, rtol=0,
+                               atol=1e-8 * np.abs(cold.state_m).max())
+    assert result.points[-1].flow_rate_m3_s == pytest.approx(cold.fluid.flow_rate_m3_s,
+                                                             rel=1e-9)
+    with pytest.raises(ConfigError, match="invitro-3d"):
+        case.pcrit()

@@ -788,8 +788,7 @@ def example_toml(case: str = "invitro") -> str:
         f"# airwayfsi case file: {titles[case]} of Chouly et al. (Table 1).",
         "# Every key is optional; the values shown are the defaults. SI units throughout.",
         f"# Run:   airwayfsi run {case}.toml --out results/run",
-        *([] if case == "invitro-3d" else
-          [f"#        airwayfsi sweep {case}.toml --out results/sweep"]),
+        f"#        airwayfsi sweep {case}.toml --out results/sweep",
         "",
         f'case = "{cfg.case}"',
     ]

@@ -14,12 +14,14 @@ The fluid is ``n_strips`` spanwise strips of the configured 1D model at the comm
 rate is the sum of the strips'. :meth:`Tube3DCase.solve` returns a
 :class:`~airwayfsi.coupling.CoupledSolution` for the summary and the plots: the profile of the
 strip with the narrowest gap (at mid-span) and the total flow rates; every strip's result is in
-``strips.csv`` and the summary's ``tube3d`` entry.
+``strips.csv`` and the summary's ``tube3d`` entry. :meth:`Tube3DCase.sweep` solves each Δp
+from the last converged state; continuation and the Pcrit searches are refused.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
@@ -27,9 +29,9 @@ import numpy as np
 
 from .._types import FloatArray
 from ..config import Config
-from ..coupling import CoupledSolution
+from ..coupling import CoupledSolution, SweepPoint, SweepResult
 from ..coupling.strips import StripSolution, StripWall, solve_strips
-from ..errors import ConfigError
+from ..errors import ConfigError, CouplingError
 from ..geometry import InVitroGeometry, mesh_invitro
 from ..geometry.extrude import extrude_mesh, tube_levels
 from ..geometry.mesh import estimate_triangles
@@ -97,11 +99,42 @@ class Tube3DCase(Case):
 
     def _unsupported(self, what: str) -> ConfigError:
         return ConfigError(f"case = 'invitro-3d': {what} is not implemented for the strips "
-                           "(airwayfsi run solves one steady state)")
+                           "(airwayfsi run and sweep are)")
 
-    def sweep(self, *args: Any, **kwargs: Any) -> Any:
-        """Not implemented for the strips (ConfigError)."""
-        raise self._unsupported("a Δp sweep")
+    def sweep(self, pressure_drops_Pa: Sequence[float] | np.ndarray,
+              progress: Callable[[SweepPoint], None] | None = None) -> SweepResult:
+        """The strips' steady state at each Δp in order, each from the last converged state; a
+        point that fails is recorded with its reason (:class:`~airwayfsi.coupling.SweepPoint`)
+        and the next starts from the last converged state."""
+        self.prepare_sweep(len(pressure_drops_Pa))
+        w = self.strips
+        h_rest_c = float(np.min(w.h_rest_m))
+        points: list[SweepPoint] = []
+        start: FloatArray | None = None
+        settings = coupling_settings(self.config.coupling)
+        for dp in pressure_drops_Pa:
+            try:
+                sol = solve_strips(w, self.fluid, float(dp), self.config.fluid.outlet_pressure_Pa,
+                                   settings, self.relaxation(), start)
+                self.last = sol
+                start = sol.state_m
+                pt = SweepPoint(float(dp), sol.rigid_flow_rate_m3_s, h_rest_c, "converged",
+                                self.as_coupled(sol), "", sol.iterations)
+            except CouplingError as err:
+                pt = SweepPoint(float(dp), float("nan"), h_rest_c, err.outcome, None, str(err),
+                                err.iterations)
+            points.append(pt)
+            if progress:
+                progress(pt)
+        return SweepResult(points)
+
+    def sweep_report(self, result: SweepResult) -> dict[str, Any]:
+        """The strips at the last converged Δp (``tube3d``)."""
+        if self.last is None:
+            return {}
+        return {"tube3d": {"pressure_drop_Pa": self.last.pressure_drop_Pa,
+                           "strips": {k: np.asarray(v).tolist()
+                                      for k, v in self.strip_table(self.last).items()}}}
 
     def trace(self, *args: Any, **kwargs: Any) -> Any:
         """Not implemented for the strips (ConfigError)."""

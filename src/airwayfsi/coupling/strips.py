@@ -286,8 +286,10 @@ def strip_jacobian(wall: StripWall, fluid: FluidModel, state: FloatArray, dp: fl
 
 def solve_strips(wall: StripWall, fluid: FluidModel, pressure_drop_Pa: float,
                  outlet_pressure_Pa: float = 0.0, settings: CouplingSettings | None = None,
-                 relaxation: Relaxation | None = None) -> StripSolution:
-    """The strips' coupled steady state at ``Δp`` (module docstring).
+                 relaxation: Relaxation | None = None,
+                 initial_state_m: FloatArray | None = None) -> StripSolution:
+    """The strips' coupled steady state at ``Δp`` (module docstring), from rest or from
+    ``initial_state_m`` (a stacked state, e.g. the previous point of a sweep).
 
     Converged when the relative change of the stacked state is below
     ``settings.tolerance_displacement`` and the total flow rate on the updated wall differs
@@ -311,11 +313,19 @@ def solve_strips(wall: StripWall, fluid: FluidModel, pressure_drop_Pa: float,
     residuals: list[float] = []
     rigid = _strip_flows(wall, fluid, z, dp, ps, 0, residuals)
     h_rest_min = float(np.min(wall.h_rest_m))
+    flows = rigid
+    if initial_state_m is not None:
+        z = np.array(initial_state_m, dtype=float)
+        if z.shape != (n,):
+            raise ValueError(f"initial_state_m must have shape ({n},), got {z.shape}")
+        if float(np.min(wall.h_rest_m - z)) < settings.gap_keep_fraction * h_rest_min:
+            z = np.zeros(n)  # a start that nearly closes the gap: start from rest
+        else:
+            flows = _strip_flows(wall, fluid, z, dp, ps, 0, residuals)
 
     def total(fl: list[FluidSolution]) -> float:
         return float(sum(f.flow_rate_m3_s for f in fl))
 
-    flows = rigid
     for k in range(1, settings.max_iterations + 1):
         p = np.concatenate([f.pressure_Pa for f in flows]) - wall.tissue_pressure_Pa
         z_new = wall.displacement(p)

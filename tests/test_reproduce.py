@@ -21,7 +21,8 @@ SECTIONS = ["## Table 1: the paper's parameters and the values used", "## Assump
             "## Claims of the paper, checked", "## Results at Table 1",
             "## Sensitivity (in-vitro, Δp = 600 Pa)",
             "## The paper's linear solid against a large-deformation solid",
-            "## Beyond the paper: closure (apnea) and the critical closing pressure", "## Figures",
+            "## Beyond the paper: closure (apnea) and the critical closing pressure",
+            "## The in-vitro setup as built (beyond the paper)", "## Figures",
             "## Mesh, grids and solver", "## Versions"]
 
 
@@ -314,3 +315,29 @@ def test_moduli_scan_is_the_solves_from_rest() -> None:
             ref = narrowing(af.build_case(config_from_dict(d)).solve())
             assert got == pytest.approx(ref, rel=1e-8), (model, e)
     assert n[-1] > 0.1  # 10 kPa: a large deformation
+
+
+def test_the_setup_as_built_and_its_effective_modulus(
+        quick_run: tuple[Path, dict[str, object]]) -> None:
+    """The thin (0.3 mm) shell narrows by 15 % at 5 Pa and has no open state at Table 1; the
+    2 mm one by 5.3 % at 600 Pa; the solid cylinder at the effective modulus (about 77 Pa)
+    narrows at 5 Pa as the thin shell does, to the root find's tolerance (the modulus is
+    found on the E0 cylinder at a scaled Δp: this checks the scaling too)."""
+    out, numbers = quick_run
+    s = numbers["setup_as_built"]
+    assert isinstance(s, dict)
+    thin = next(x for x in s["variants"] if "0.3 mm" in x["label"])
+    thick = next(x for x in s["variants"] if "2 mm" in x["label"])
+    assert len(s["variants"]) == 3  # the quick run: no 3D tube
+    assert 0.14 < thin["narrowing"][1] < 0.16 and thin["narrowing"][2] is None
+    assert 0.045 < thick["narrowing"][2] < 0.06
+    e_eff = s["effective_modulus_Pa"]
+    assert 50.0 < e_eff < 110.0
+    case = af.build_case(config_from_dict({"mesh": dict(QUICK.mesh),
+                                           "material": {"youngs_modulus_Pa": e_eff}}))
+    sol = case.solve(5.0)
+    got = 1 - sol.constriction_height_m / sol.constriction_height_rest_m
+    assert got == pytest.approx(thin["narrowing"][1], rel=1e-6)
+    assert (out / "setup_as_built.png").is_file() and (out / "setup_as_built.csv").is_file()
+    md = (out / "report.md").read_text()
+    assert "effective modulus E = " in md

@@ -21,7 +21,7 @@ from ._common import MODEL_LABELS, save
 from .coupled import pressure_figure, wall_figure
 from .fluid import fluid_figure, velocity_profiles_figure, wall_shear_figure
 from .inverse import modulus_fit_figure
-from .invitro import cylinder_figure
+from .invitro import cylinder_figure, setup_variants_figure
 from .palate import velum_figure
 from .pcrit import (
     clinical_pcrit_figure,
@@ -41,6 +41,7 @@ __all__ = [
     "constriction_comparison_figure",
     "constriction_figure",
     "cylinder_figure",
+    "setup_variants_figure",
     "flow_rate_figure",
     "fluid_figure",
     "modulus_fit_figure",

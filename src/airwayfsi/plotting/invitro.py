@@ -52,3 +52,22 @@ def cylinder_figure(vertices_m: FloatArray, triangles: np.ndarray, radius_m: flo
     ax.set_ylabel("y (mm)")
     ax.set_title(f"In-vitro cylinder {title}")
     return fig
+
+
+def setup_variants_figure(labels: list[str], pressure_drops_Pa: list[FloatArray],
+                          narrowings: list[FloatArray], table1_Pa: float) -> Figure:
+    """Narrowing ``1 − h_c/hc`` (%, log scale) against Δp (Pa, log scale) of several models of
+    the in-vitro tube; a model's curve ends where it has no open steady state (NaN)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for label, dp, n in zip(labels, pressure_drops_Pa, narrowings, strict=True):
+        ok = np.isfinite(n) & (np.asarray(n) > 0)
+        ax.loglog(np.asarray(dp)[ok], 100 * np.asarray(n)[ok], "o-", label=label)
+    ax.axvline(table1_Pa, color="0.5", ls=":", lw=1)
+    ax.text(table1_Pa, ax.get_ylim()[0], " Table 1", color="0.4", va="bottom", fontsize=8)
+    ax.set_xlabel("Δp (Pa)")
+    ax.set_ylabel("narrowing 1 − h_c/hc (%)")
+    ax.set_title("The in-vitro tube as built: solid, shell, 3D")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

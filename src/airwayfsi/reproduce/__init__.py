@@ -12,6 +12,8 @@
   case's sweep with both, the in-vitro case over E with both, and where they part by 1 %;
 * beyond the paper, the collapse regime: passive and clinical Pcrit (with the Starling fit),
   the closing pressure drop, and the palate's closed branch with contact and its reopening;
+* beyond the paper, the in-vitro tube as built (:mod:`.setup`): the solid cylinder against the
+  latex shell around its water core and the 3D tube, the effective modulus that matches them;
 
 checks each qualitative claim of the paper's sections 3–4 from the computed numbers, and writes
 ``report.md``, a self-contained ``report.html``, the figures (PNG) and the data behind every
@@ -35,7 +37,15 @@ from ..errors import AirwayFSIError
 from ..io.results import curve_columns, write_csv, write_files, write_json
 from ..io.safe import atomic_directory, check_output_directory
 from .claims import Claim, check_claims
-from .report import MATERIAL_NAMES, apnea_numbers, key_numbers, markdown, to_html, versions
+from .report import (
+    MATERIAL_NAMES,
+    apnea_numbers,
+    key_numbers,
+    markdown,
+    setup_numbers,
+    to_html,
+    versions,
+)
 from .runs import (
     QUICK,
     ApneaRun,
@@ -47,6 +57,7 @@ from .runs import (
     sensitivity,
     solid_model_comparison,
 )
+from .setup import SetupAsBuilt, setup_as_built
 
 __all__ = ["QUICK", "CaseRun", "Claim", "ReproduceSettings", "SolidModelComparison",
            "reproduce"]
@@ -95,20 +106,48 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
             apnea_runs = apnea(runs, settings, say)
         except AirwayFSIError as err:
             skipped.append(f"closure and Pcrit: failed ({type(err).__name__}: {err})")
+    setup: SetupAsBuilt | None = None
+    if settings.setup_as_built:
+        try:
+            setup = setup_as_built(runs["in-vitro, Bernoulli"].case,
+                                   settings.setup_pressure_drops_Pa,
+                                   include_3d=settings.setup_3d, progress=say)
+        except AirwayFSIError as err:
+            skipped.append(f"the in-vitro setup as built: failed ({type(err).__name__}: {err})")
     claims = check_claims(runs)
     numbers = key_numbers(runs, sens, solids)
     numbers["apnea"] = apnea_numbers(apnea_runs)
+    numbers["setup_as_built"] = setup_numbers(setup)
     say("writing the report")
     with atomic_directory(out, force=force) as tmp:
-        figs = _figures(runs, sens, tmp, solids) + _apnea_figures(apnea_runs, tmp)
+        figs = (_figures(runs, sens, tmp, solids) + _apnea_figures(apnea_runs, tmp)
+                + _setup_figures(setup, runs["in-vitro, Bernoulli"], tmp))
         elapsed = time.perf_counter() - t_start
         meta = {"run_time_s": elapsed, "versions": versions(), "skipped": skipped}
         write_json(tmp / "numbers.json", {**numbers, "claims": [c.__dict__ for c in claims]})
         md = markdown(runs, claims, sens, figs, meta, solids, apnea_runs,
-                      settings.apnea_downstream_Pa)
+                      settings.apnea_downstream_Pa, setup)
         (tmp / "report.md").write_text(md, encoding="utf-8")
         (tmp / "report.html").write_text(to_html(md, tmp, figs), encoding="utf-8")
     return {**numbers, "claims": claims, "skipped": skipped}
+
+
+def _setup_figures(setup: SetupAsBuilt | None, bern: CaseRun,
+                   tmp: Path) -> list[tuple[str, str]]:
+    """The narrowing of each model of the tube against Δp, and its CSV."""
+    if setup is None:
+        return []
+    cols: dict[str, Any] = {"pressure_drop_Pa": setup.variants[0].pressure_drops_Pa}
+    for i, v in enumerate(setup.variants):
+        cols[f"narrowing_{i}"] = v.narrowing
+    write_csv(tmp / "setup_as_built.csv", cols)
+    plotting.save(plotting.setup_variants_figure(
+        [v.label for v in setup.variants], [v.pressure_drops_Pa for v in setup.variants],
+        [v.narrowing for v in setup.variants], bern.config.fluid.pressure_drop_Pa),
+        tmp / "setup_as_built.png")
+    names = "; ".join(f"narrowing_{i}: {v.label}" for i, v in enumerate(setup.variants))
+    return [("setup_as_built.png", f"The in-vitro tube as built: narrowing against Δp of "
+             f"the solid cylinder, the latex shells and the 3D tube (CSV columns: {names})")]
 
 
 def _apnea_figures(runs: list[ApneaRun], tmp: Path) -> list[tuple[str, str]]:

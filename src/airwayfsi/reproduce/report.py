@@ -16,6 +16,7 @@ import numpy as np
 from .._version import __version__
 from .claims import Claim
 from .runs import ApneaRun, CaseRun, SolidModelComparison
+from .setup import SetupAsBuilt
 
 PAPER_TABLE1 = {
     "in-vitro": {"pressure_drop_Pa": 600.0, "separation_coefficient": 1.05,
@@ -239,6 +240,86 @@ def _apnea_reading(runs: list[ApneaRun]) -> list[str]:
     return lines
 
 
+
+def _pct(x: float) -> str:
+    return "no open state" if not np.isfinite(x) else f"{100 * x:.3g} %"
+
+
+def setup_numbers(setup: SetupAsBuilt | None) -> dict[str, Any]:
+    """The setup-as-built comparison for ``numbers.json`` (NaN as None)."""
+    if setup is None:
+        return {}
+    return {"match_Pa": setup.match_Pa, "effective_modulus_Pa": setup.effective_modulus_Pa,
+            "thin_shell_no_open_state_from_Pa": setup.thin_closing_Pa,
+            "pre_pressure": [[p, None if not np.isfinite(n) else n]
+                             for p, n in setup.pre_pressure],
+            "variants": [{"label": v.label, "pressure_drops_Pa": v.pressure_drops_Pa.tolist(),
+                          "narrowing": [None if not np.isfinite(n) else float(n)
+                                        for n in v.narrowing],
+                          "wall_nodes": v.wall_nodes} for v in setup.variants]}
+
+
+def setup_section(setup: SetupAsBuilt | None, table1_Pa: float) -> list[str]:
+    """"The in-vitro setup as built": the narrowing of each model against Δp, the effective
+    modulus of the solid cylinder that matches the thin shell, the water pressure's effect,
+    and a reading of which resembles the paper's deformed figures (sentences from the
+    numbers)."""
+    if setup is None:
+        return []
+    v0 = setup.variants[0]
+    dps = [float(d) for d in v0.pressure_drops_Pa]
+    rows = [[v.label, str(v.wall_nodes)] + [_pct(v.at(d)) for d in dps] for v in setup.variants]
+    parts = ["## The in-vitro setup as built (beyond the paper)", "",
+             "The paper's tongue is a latex tube filled with water, modelled there as a 2D "
+             "plane-strain solid cylinder. Here it is also modelled as it is built: a latex ring "
+             "around an incompressible water core (the core's area conserved, its pressure the "
+             "constraint's multiplier; the 0.3 mm thickness is an unsourced assumption) and the "
+             "solid cylinder as a 3D tube across the pipe, clamped at its two ends, with the "
+             "flow in spanwise strips. Narrowing 1 − h_c/hc, Bernoulli flow, c = 1.05, "
+             "hc = 1.1 mm, E = 8e5 Pa:", "",
+             _table(["model", "wall nodes"] + [f"{d:g} Pa" for d in dps], rows), ""]
+    solid = v0.at(table1_Pa)
+    lines = [f"- At Table 1 (Δp = {table1_Pa:g} Pa) the solid cylinder narrows by "
+             f"{_pct(solid)}."]
+    for v in setup.variants[1:]:
+        n = v.at(table1_Pa)
+        if np.isfinite(n):
+            lines.append(f"- {v.label}: {_pct(n)} at Table 1, {n / solid:.3g} times the solid "
+                         "cylinder's.")
+        else:
+            first = next((d for d, o in zip(dps, v.outcomes, strict=True) if o != "converged"),
+                         None)
+            lines.append(f"- {v.label}: no open steady state from Δp = {first:g} Pa on (it "
+                         "closes or its iterations find no open state), far below Table 1.")
+    if setup.effective_modulus_Pa is not None:
+        e0, e_eff = setup.solid_modulus_Pa, setup.effective_modulus_Pa
+        lines.append(f"- The solid cylinder matches the 0.3 mm shell's narrowing at "
+                     f"{setup.match_Pa:g} Pa ({_pct(setup.variants[1].at(setup.match_Pa))}) "
+                     f"with an effective modulus E = {e_eff:.3g} Pa, {e0 / e_eff:.3g} times "
+                     f"softer than the latex's {e0:g} Pa.")
+    if len(setup.pre_pressure) >= 2:
+        (p_a, n_a), (p_b, n_b) = setup.pre_pressure[0], setup.pre_pressure[-1]
+        lines.append(f"- Water pressure: the 0.3 mm shell sealed at {p_b:g} Pa instead of "
+                     f"{p_a:g} Pa narrows by {_pct(n_b)} instead of {_pct(n_a)} at "
+                     f"{setup.match_Pa:g} Pa: the linear latex has no pressure stiffening (the "
+                     "pre-pressure inflates the ring towards the upper wall but does not "
+                     "stiffen it), so the water pressure as the experiments' stiffness knob "
+                     "needs the large-deformation latex, which this case does not have yet.")
+    thick = next((v for v in setup.variants if "2 mm" in v.label), None)
+    big = [v for v in setup.variants[1:] if np.isfinite(v.at(table1_Pa))
+           and v.at(table1_Pa) >= 0.05]
+    reading = ("- Reading: a deformation that shows in a front view at the scale of the "
+               "paper's fig. 7 (mm) needs a narrowing of several percent of hc at Table 1. The "
+               f"solid cylinder ({_pct(solid)}) and the 3D tube give far less; ")
+    if big:
+        reading += ("of the models here only " + ", ".join(v.label for v in big)
+                    + " narrows that much while staying open.")
+    elif thick is not None:
+        reading += (f"the 2 mm shell gives {_pct(thick.at(table1_Pa))}, and the 0.3 mm "
+                    "shell does not stay open.")
+    lines.append(reading)
+    return parts + lines + [""]
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -248,7 +329,8 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
 def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str, Any]],
               figs: list[tuple[str, str]], meta: dict[str, Any],
               solids: list[SolidModelComparison] | None = None,
-              apnea_runs: list[ApneaRun] | None = None, downstream_Pa: float = -600.0) -> str:
+              apnea_runs: list[ApneaRun] | None = None, downstream_Pa: float = -600.0,
+              setup: SetupAsBuilt | None = None) -> str:
     parts = ["# Reproduction of Chouly et al., *Reproduction of hypopnea phenomenon using a "
              "physical and numerical model*, section 3", "",
              f"airwayfsi {__version__}; run time {meta['run_time_s']:.1f} s.", ""]
@@ -296,6 +378,7 @@ def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str,
                        f"{r['flow_rate_rigid_m3_s']:.6e}"] for r in sens]), ""]
     parts += solid_model_section(solids or [])
     parts += apnea_section(apnea_runs or [], downstream_Pa)
+    parts += setup_section(setup, runs["in-vitro, Bernoulli"].config.fluid.pressure_drop_Pa)
     parts += ["## Figures", ""]
     for name, caption in figs:
         parts += [f"![{caption}]({name})", "", f"*{caption}* (data: CSV files alongside)", ""]

@@ -55,6 +55,10 @@ class ReproduceSettings:
         ``apnea_downstream_Pa``), the closing pressure drop (ps = 0, the paper's set-up) of
         each Bernoulli case and of the in-vitro tube at ``apnea_soft_modulus_Pa``, and the
         palate's closed branch with contact (first-order wall) with its reopening pressure.
+    setup_as_built, setup_3d, setup_pressure_drops_Pa
+        The in-vitro tube as built (:mod:`.setup`): the solid cylinder, the latex shells and
+        (``setup_3d``) the 3D tube at these pressure drops (Pa; 5 Pa among them, where the
+        effective modulus is matched).
     """
 
     sweep_points: int = 13
@@ -72,6 +76,10 @@ class ReproduceSettings:
     apnea: bool = True
     apnea_downstream_Pa: float = -600.0
     apnea_soft_modulus_Pa: float = 5e3
+    setup_as_built: bool = True
+    setup_3d: bool = True
+    setup_pressure_drops_Pa: tuple[float, ...] = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0,
+                                                  600.0)
 
 
 #: A smoke test of the whole reproduction (``airwayfsi reproduce --quick``): coarse meshes,
@@ -79,7 +87,8 @@ class ReproduceSettings:
 QUICK = ReproduceSettings(sweep_points=5, mesh={"size_min_m": 4e-4, "size_max_m": 2e-3},
                           youngs_moduli_Pa=(5e4, 8e5), gaps_m=(0.8e-3, 1.1e-3),
                           separation_coefficients=(1.05, 1.2),
-                          large_deformation_moduli_Pa=(8e5, 1e4))
+                          large_deformation_moduli_Pa=(8e5, 1e4), setup_3d=False,
+                          setup_pressure_drops_Pa=(1.0, 5.0, 600.0))
 
 
 @dataclass

@@ -1,0 +1,193 @@
+"""The in-vitro setup as built, beyond the paper's model: the 2D solid cylinder, the 2D latex
+shell around its water core and the 3D tube, side by side.
+
+The paper models its water-filled latex tube as a 2D plane-strain solid cylinder (E = 8e5 Pa,
+ν = 0.499). :func:`setup_as_built` computes, with Bernoulli flow (c = 1.05, hc = 1.1 mm):
+
+* the narrowing ``1 − h_c/hc`` against Δp of the solid cylinder, of the latex shell of the
+  default (unsourced) thickness 0.3 mm and of a 2 mm one (``case = "invitro-shell"`` on its
+  graded ring mesh) and of the 3D tube across the 25 mm pipe (``case = "invitro-3d"``);
+* the **effective modulus** of the solid cylinder whose narrowing equals the thin shell's at
+  ``match_Pa``: with Bernoulli flow the solid's state at ``(E, Δp)`` is its state at
+  ``(E0, Δp·E0/E)`` exactly (the stresses are homogeneous of degree 1 in E at fixed ν, the
+  wall pressure proportional to Δp), so ``E_eff = E0·match_Pa/Δp*`` where ``Δp*`` gives the
+  E0 cylinder the shell's narrowing (a root find on the E0 case);
+* the **water pressure's effect**: the thin shell sealed at pre-pressures ``pre_pressures_Pa``
+  (the linear latex has no pressure stiffening, so the pre-pressure only inflates the ring,
+  and the narrowing at ``match_Pa`` shows whether it changes anything else).
+
+Pure computation: cases in, dataclasses out.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..cases import Case, build_case
+from ..config import config_from_dict
+from ..errors import AirwayFSIError
+
+#: The thick shell's mesh: three cells through its 2 mm wall, 0.2 mm at the constriction.
+THICK_SHELL_MESH = {"size_min_m": 2.0e-4, "size_max_m": 6.7e-4}
+
+
+@dataclass(frozen=True)
+class SetupVariant:
+    """One model of the in-vitro tube over the pressure drops.
+
+    Attributes
+    ----------
+    label : str
+        What it is.
+    pressure_drops_Pa : (k,) array
+        Δp (Pa).
+    narrowing : (k,) array
+        ``1 − h_c/hc`` (-), NaN where there is no open steady state.
+    outcomes : list of str
+        ``"converged"`` or why not (the error's class and message).
+    wall_nodes : int
+        Nodes of the wetted surface (the interface unknowns / 2; in 3D, stations × strips).
+    seconds : float
+        Set-up and solves (s).
+    """
+
+    label: str
+    pressure_drops_Pa: np.ndarray
+    narrowing: np.ndarray
+    outcomes: list[str]
+    wall_nodes: int
+    seconds: float
+
+    def at(self, dp: float) -> float:
+        """The narrowing at ``dp`` (one of the pressure drops), NaN if not open."""
+        i = int(np.argmin(np.abs(self.pressure_drops_Pa - dp)))
+        return float(self.narrowing[i])
+
+
+@dataclass(frozen=True)
+class SetupAsBuilt:
+    """The comparison of :func:`setup_as_built`.
+
+    Attributes
+    ----------
+    variants : list of SetupVariant
+        Solid cylinder first, then the shells and the 3D tube.
+    match_Pa : float
+        Δp (Pa) at which the effective modulus is matched.
+    effective_modulus_Pa : float or None
+        The solid cylinder's E giving the thin shell's narrowing at ``match_Pa``; None when the
+        shell is not open there.
+    pre_pressure : list of (float, float)
+        ``(pre-pressure (Pa), narrowing at match_Pa (-))`` of the thin shell.
+    thin_closing_Pa : float or None
+        The first Δp at which the thin shell has no open steady state (None: open throughout).
+    solid_modulus_Pa : float
+        The solid cylinder's (the latex's) modulus E0 (Pa).
+    """
+
+    variants: list[SetupVariant]
+    match_Pa: float
+    effective_modulus_Pa: float | None
+    pre_pressure: list[tuple[float, float]]
+    thin_closing_Pa: float | None
+    solid_modulus_Pa: float
+
+
+def _narrowing_of(case: Case, dp: float) -> float:
+    sol = case.solve(dp)
+    return float(1.0 - sol.constriction_height_m / sol.constriction_height_rest_m)
+
+
+def _variant(label: str, build: Callable[[], Case], dps: Sequence[float]) -> SetupVariant:
+    """Each Δp in increasing order; the first that has no open state ends the branch (the
+    larger ones are not tried: they are further into collapse)."""
+    t0 = time.perf_counter()
+    case = build()
+    out: list[float] = []
+    outcomes: list[str] = []
+    for dp in dps:
+        if outcomes and outcomes[-1] != "converged":
+            out.append(float("nan"))
+            outcomes.append("not tried (beyond the end of the open branch)")
+            continue
+        try:
+            out.append(_narrowing_of(case, float(dp)))
+            outcomes.append("converged")
+        except AirwayFSIError as err:
+            out.append(float("nan"))
+            outcomes.append(f"{type(err).__name__}: {err}")
+    nodes = int(getattr(case.wall, "n_nodes", 0) or getattr(case.wall, "state_size", 0))
+    return SetupVariant(label, np.asarray(dps, dtype=float), np.asarray(out), outcomes, nodes,
+                        time.perf_counter() - t0)
+
+
+def _builder(data: dict[str, Any]) -> Callable[[], Case]:
+    return lambda: build_case(config_from_dict(data))
+
+
+def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: float = 5.0,
+                   pre_pressures_Pa: Sequence[float] = (0.0, 10.0),
+                   include_3d: bool = True, mesh: dict[str, float] | None = None,
+                   progress: Callable[[str], None] = lambda _m: None) -> SetupAsBuilt:
+    """The comparison of the module docstring; ``solid`` is the paper's in-vitro case (its
+    modulus E0 and mesh), ``pressure_drops_Pa`` increasing and containing ``match_Pa``;
+    ``mesh`` overrides the 3D tube's cross-section mesh (a quick run)."""
+    dps = sorted(float(p) for p in pressure_drops_Pa)
+    if match_Pa not in dps:
+        raise ValueError(f"match_Pa = {match_Pa:g} Pa must be one of the pressure drops")
+    e0 = solid.config.material.youngs_modulus_Pa
+    variants = [_variant(f"2D solid cylinder, E = {e0:g} Pa (the paper's model)",
+                         lambda: solid, dps)]
+    shells: list[tuple[str, dict[str, Any]]] = [
+        ("2D latex shell, t = 0.3 mm, water core", {}),
+        ("2D latex shell, t = 2 mm, water core", {"shell": {"thickness_m": 2e-3},
+                                                  "mesh": THICK_SHELL_MESH})]
+    for label, extra in shells:
+        progress(f"setup as built: {label}")
+        data = {"case": "invitro-shell", **extra,
+                "shell": {"mesh": "graded", **extra.get("shell", {})}}
+        variants.append(_variant(label, _builder(data), dps))
+    if include_3d:
+        progress("setup as built: 3D tube")
+        data3: dict[str, Any] = {"case": "invitro-3d"}
+        if mesh:
+            data3["mesh"] = dict(mesh)
+        variants.append(_variant("3D tube across the 25 mm pipe (solid, ends clamped)",
+                                 _builder(data3), dps))
+    thin = variants[1]
+    closing = [dp for dp, o in zip(dps, thin.outcomes, strict=True) if o != "converged"]
+    target = thin.at(match_Pa)
+    e_eff = None
+    if np.isfinite(target):
+        progress("setup as built: effective modulus")
+
+        def excess(dp: float) -> float:
+            return _narrowing_of(solid, dp) - target
+
+        hi = match_Pa
+        while excess(hi) < 0:
+            hi *= 4.0
+            if hi > 1e7:
+                break
+        if excess(hi) >= 0:
+            dp_star = brentq(excess, 0.25 * hi if hi > match_Pa else 0.0, hi, xtol=1e-10,
+                             rtol=1e-12)
+            e_eff = float(e0 * match_Pa / dp_star)
+    pre = []
+    for p0 in pre_pressures_Pa:
+        progress(f"setup as built: thin shell sealed at {p0:g} Pa")
+        case = build_case(config_from_dict({"case": "invitro-shell",
+                                            "shell": {"mesh": "graded",
+                                                      "pre_pressure_Pa": float(p0)}}))
+        try:
+            pre.append((float(p0), _narrowing_of(case, match_Pa)))
+        except AirwayFSIError:
+            pre.append((float(p0), float("nan")))
+    return SetupAsBuilt(variants, float(match_Pa), e_eff, pre,
+                        float(closing[0]) if closing else None, float(e0))

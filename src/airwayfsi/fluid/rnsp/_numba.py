@@ -52,10 +52,11 @@ _F1 = types.float64[::1]
 _F2 = types.float64[:, ::1]
 _I1 = types.int64[::1]
 #: The only signature compiled: (xi, gap, h, d1, d2, wq, u_inlet, g_inlet, flare_mode,
-#: flare_eps, tol, max_iter, max_du, u_out, g_out, it_out) -> status tuple.
+#: flare_eps, tol, max_iter, max_du, down_mode, down_c, down_u, down_b, down_w, u_out, g_out,
+#: it_out) -> status tuple.
 SIGNATURE = types.Tuple((types.int64, types.int64, types.float64, types.float64, types.int64))(
     _F1, _F1, _F1, _F2, _F2, _F1, _F1, types.float64, types.int64, types.float64,
-    types.float64, types.int64, types.float64, _F2, _F1, _I1)
+    types.float64, types.int64, types.float64, _I1, _F1, _F2, _F2, _F2, _F2, _F1, _I1)
 
 
 def _compile(fn: Callable[..., Any]) -> Any:
@@ -80,6 +81,11 @@ def _march(
     tol: float,
     max_iter: int,
     max_du: float,
+    down_mode: np.ndarray,
+    down_c: np.ndarray,
+    down_u: np.ndarray,
+    down_b: np.ndarray,
+    down_w: np.ndarray,
     u_out: np.ndarray,
     g_out: np.ndarray,
     it_out: np.ndarray,
@@ -104,6 +110,11 @@ def _march(
         0: no FLARE; 1: ``max(u, 0)``; 2: smoothed ``(u + sqrt(u² + ε²))/2``.
     flare_eps, tol, max_iter, max_du
         FLARE smoothing ε, Newton tolerance, iteration limit and step limit on max|δu|.
+    down_mode : (n,) int array, down_c : (n,) float array, down_u, down_b, down_w : (n, N+1)
+        Reversed-flow convection per station: mode 0 none (FLARE); mode 1
+        ``w (c (u_down − u) + b_down)``, the downstream difference of ``∂ξu`` with ``u_down``,
+        ``b_down`` and the weight ``w = u⁻ = u − u⁺ ≤ 0`` from the previous sweep; mode 2
+        ``u⁻ (−∂ξu)`` with the upstream BDF2 difference (``|u| ∂ξu``).
     u_out : (n, N+1) float array, g_out : (n,) float array, it_out : (n,) int array
         Outputs, written in place.
 
@@ -172,6 +183,8 @@ def _march(
         if i >= 2:
             g = (1.0 + om) * g_out[i - 1] - om * g_out[i - 2]
         a0h = a0 * hi
+        mode_i = down_mode[i]
+        c_i = down_c[i]
 
         converged = False
         it = 0
@@ -228,6 +241,16 @@ def _march(
                 f2 = d2[k, 2] * inv_h2
                 du = e0 * um + e1 * uj + e2 * up
                 rj = fv * ut + wj * du - (f0 * um + f1 * uj + f2 * up) + g
+                dn_diag = 0.0
+                if mode_i != 0:
+                    if mode_i == 1:
+                        wd = down_w[i, j]
+                        rj += wd * (c_i * (down_u[i, j] - uj) + down_b[i, j])
+                        dn_diag = -wd * c_i
+                    else:
+                        fm = uj - fv
+                        rj -= fm * ut
+                        dn_diag = -(1.0 - fp) * ut - fm * a0
                 resid = max(resid, abs(rj))
                 ak = wj * e0 - f0
                 # elimination of δu_{j-1}, δW_{j-1}; δW_j = gp δu_j + kp
@@ -235,7 +258,7 @@ def _march(
                 gp = ga - cj * (al + 1.0)
                 kp1 = k1 - cj * b1
                 kp2 = k2 - cj * b2
-                piv = fp * ut + fv * a0 + wj * e1 - f1 + ak * al + du * gp
+                piv = fp * ut + fv * a0 + wj * e1 - f1 + dn_diag + ak * al + du * gp
                 if piv == 0.0:
                     singular = True
                 inv = 1.0 / piv

@@ -74,6 +74,15 @@ the walls (transposition invariance).
   single march has no upstream influence: separation is computed before any u < 0 appears,
   while reattachment and bubble length are those of the FLARE-modified equations. Here they
   are insensitive to ε ≤ 1e-2, Δξ and N, but Navier–Stokes bubbles are longer.
+* Reversed flow, swept (``reversed_flow="sweeps"``): the FLARE march is repeated with the
+  dropped term restored, ``u ∂ξu = u⁺ ∂ξ⁻u + u⁻ ∂ξ⁺u`` (``u⁻ = u − u⁺ ≤ 0``), ``∂ξ⁺`` the
+  mirrored BDF2 difference on the next two stations of the previous sweep (the weight ``u⁻``
+  lagged too, so the added term is linear and adds ``|u⁻| a0 ≥ 0`` to the diagonal); at the
+  last station, where nothing lies downstream, the reversed convection is ``|u| ∂ξ⁻u``. The
+  sweeps start from ``|u| ∂ξu`` in reversed flow when the FLARE march fails, and their fixed
+  point is found by Anderson acceleration (the plain iteration diverges near the outlet of the
+  in-vitro channel). Without reversed flow the result is FLARE's, bit for bit; upstream of
+  the first reversed-flow station likewise (so the separation point is FLARE's).
 * Pressure: ``p̄`` is the trapezoid integral of ``G`` over ξ, ``p̄(ξ0) = 0``.
 * Wall shear: ``τ̄_lower = u_η(0)/H``, ``τ̄_upper = −u_η(1)/H`` from three-point one-sided
   differences.
@@ -120,10 +129,12 @@ BoolArray = NDArray[np.bool_]
 
 InletKind = Literal["poiseuille", "flat"]
 Backend = Literal["numba", "numpy"]
+ReversedFlow = Literal["flare", "sweeps"]
 
 _KL = 3  # sub-diagonals of the (u_j, W_j) band matrix
 _KU = 2  # super-diagonals
 _MAX_N_ETA = 20000
+_ANDERSON_DEPTH = 8  # profiles kept by the Anderson acceleration of the sweeps
 
 __all__ = [
     "Backend",
@@ -131,6 +142,7 @@ __all__ = [
     "RNSPBracketError",
     "RNSPConvergenceError",
     "RNSPResult",
+    "ReversedFlow",
     "solve_rnsp",
     "solve_rnsp_pressure_drop",
 ]
@@ -223,6 +235,9 @@ class RNSPResult(ChannelFlowScales):
         ``"numba"`` or ``"numpy"``.
     xi : (n,) array
         Scaled stations ``ξ = (x − x0)/(h0 Re)``.
+    sweeps : int
+        Marches done: 1 for FLARE (or a swept solve without reversed flow), more when the
+        reversed-flow convection was iterated (``reversed_flow="sweeps"``).
     """
 
     x_m: FloatArray
@@ -246,6 +261,7 @@ class RNSPResult(ChannelFlowScales):
     newton_iterations: IntArray
     backend: str
     xi: FloatArray = field(repr=False)
+    sweeps: int = 1
 
     # --- scales -------------------------------------------------------------------------
     @property
@@ -386,6 +402,23 @@ def _inlet_profile(grid: _EtaGrid, inlet: str) -> tuple[FloatArray, float]:
     return u0, g0
 
 
+@dataclass(frozen=True)
+class _Downstream:
+    """The reversed-flow convection of one sweep, per station (private; see ``_sweep_terms``).
+
+    ``mode[i]``: 0 FLARE (no reversed convection); 1 ``w (c_i (u_down − u) + b_down)``, the
+    downstream difference with the weight ``w = u⁻`` of the previous sweep (lagged, so the
+    term is linear in u and adds ``−w c_i ≥ 0`` to the diagonal); 2 ``−u⁻ ∂ξu`` with the
+    upstream BDF2 difference (``|u| ∂ξu`` where u < 0).
+    """
+
+    mode: IntArray  # (n,)
+    c: FloatArray  # (n,)
+    u: FloatArray  # (n, N+1)
+    b: FloatArray  # (n, N+1)
+    w: FloatArray  # (n, N+1)
+
+
 # ----------------------------------------------------------------------------------------
 # NumPy march (same algorithm as _numba.march)
 # ----------------------------------------------------------------------------------------
@@ -400,6 +433,7 @@ def _march_numpy(
     tol: float,
     max_iter: int,
     max_du: float,
+    down: _Downstream | None = None,
 ) -> tuple[FloatArray, FloatArray, IntArray, tuple[int, int, float, float, int]]:
     """March with NumPy/LAPACK; returns ``(u, G, iterations, status)`` like the kernel.
 
@@ -461,6 +495,10 @@ def _march_numpy(
             g = (1.0 + om) * g_out[i - 1] - om * g_out[i - 2]
         u[0] = u[-1] = 0.0
         bi = b[1:-1]
+        mode_i = 0 if down is None else int(down.mode[i])
+        if mode_i == 1:
+            assert down is not None
+            c_i, u_dn, b_dn, w_dn = float(down.c[i]), down.u[i], down.b[i], down.w[i]
         converged = False
         it = 0
         resid = 0.0
@@ -483,12 +521,24 @@ def _march_numpy(
                 fv, fp = 0.5 * (ui + s), 0.5 * (1.0 + ui / s)
             du = d1m * um + d1c * ui + d1p * up
             res = fv * ut + wi * du - (d2m * um + d2c * ui + d2p * up) * inv_h2 + g
+            dn_diag: FloatArray | float = 0.0
+            if mode_i != 0:
+                # reversed-flow convection u⁻ ∂ξu (u⁻ = u − u⁺ ≤ 0, zero for u ≥ 0 if ε = 0):
+                # mode 1 the downstream difference c (u_down − u) + b_down (u_down and b_down
+                # from the previous sweep), mode 2 minus the upstream one (|u| ∂ξu)
+                if mode_i == 1:
+                    res = res + w_dn[1:-1] * (c_i * (u_dn[1:-1] - ui) + b_dn[1:-1])
+                    dn_diag = -w_dn[1:-1] * c_i
+                else:
+                    fm = ui - fv
+                    res = res - fm * ut
+                    dn_diag = -(1.0 - fp) * ut - fm * a0
             flux = float(wq @ u)
             resid = max(abs(hi * flux - 1.0), float(np.max(np.abs(res))))
             if not math.isfinite(resid):
                 return u_out, g_out, it_out, (2, i, resid, du_max, it)
             ab = ab_station.copy()
-            ab[kv, 0::2] = fp * ut + fv * a0 + wi * d1c - d2c * inv_h2
+            ab[kv, 0::2] = fp * ut + fv * a0 + wi * d1c - d2c * inv_h2 + dn_diag
             ab[kv - 1, 1::2] = du
             ab[kv + 2, 0 : nb - 2 : 2] = (wi * d1m - d2m * inv_h2)[1:]
             ab[kv - 2, 2::2] = (wi * d1p - d2p * inv_h2)[:-1]
@@ -518,6 +568,202 @@ def _march_numpy(
     return u_out, g_out, it_out, (0, -1, 0.0, 0.0, 0)
 
 
+def _march(
+    backend: str,
+    xi: FloatArray,
+    gap: FloatArray,
+    grid: _EtaGrid,
+    u_inlet: FloatArray,
+    g_inlet: float,
+    flare_mode: int,
+    flare_eps: float,
+    tol: float,
+    max_iter: int,
+    max_du: float,
+    down: _Downstream | None = None,
+) -> tuple[FloatArray, FloatArray, IntArray, tuple[int, int, float, float, int]]:
+    """One march (sweep) with the chosen backend; ``(u, G, iterations, status)``."""
+    if backend == "numpy":
+        return _march_numpy(xi, gap, grid, u_inlet, g_inlet, flare_mode, flare_eps, tol,
+                            max_iter, max_du, down)
+    from . import _numba
+
+    n = xi.size
+    u_bar = np.zeros((n, grid.eta.size))
+    g_bar = np.zeros(n)
+    its = np.zeros(n, dtype=np.int64)
+    if down is None:
+        mode, c = np.zeros(n, dtype=np.int64), np.zeros(n)
+        ud = bd = wd = np.zeros((1, 1))
+    else:
+        mode, c, ud, bd, wd = down.mode, down.c, down.u, down.b, down.w
+    status = _numba.march(xi, gap, grid.h, grid.d1, grid.d2, grid.wq, u_inlet, g_inlet,
+                          flare_mode, flare_eps, tol, max_iter, max_du, mode, c, ud, bd, wd,
+                          u_bar, g_bar, its)
+    return u_bar, g_bar, its, status
+
+
+def _sweep_terms(xi: FloatArray, u: FloatArray, active: BoolArray, flare_mode: int,
+                 flare_eps: float) -> _Downstream:
+    """The reversed-flow convection of the next sweep from the profiles ``u`` (n, N+1) of the
+    previous one, at the ``active`` stations.
+
+    ``∂ξu`` at station i is the mirrored variable-step BDF2 difference on stations i, i+1,
+    i+2, ``∂ξu ≈ a0 (u_{i+1} − u_i) − a2 (u_{i+2} − u_{i+1})`` (first order at the
+    second-last station), with ``u_{i+1}, u_{i+2}`` of the previous sweep. At the last station
+    nothing lies downstream; there the reversed convection is taken from upstream
+    (``|u| ∂ξu``, mode 2): the outlet condition of the reversed flow.
+    """
+    n = xi.size
+    mode = np.where(active, 1, 0).astype(np.int64)
+    c = np.zeros(n)
+    ud = np.zeros_like(u)
+    bd = np.zeros_like(u)
+    if active[-1]:
+        mode[-1] = 2
+    idx = np.flatnonzero(active[:-1])
+    dx1 = xi[idx + 1] - xi[idx]
+    ud[idx] = u[idx + 1]
+    two = idx[idx <= n - 3]
+    om = (xi[two + 1] - xi[two]) / (xi[two + 2] - xi[two + 1])
+    d1 = xi[two + 1] - xi[two]
+    c[idx] = 1.0 / dx1
+    c[two] = (1.0 + 2.0 * om) / (d1 * (1.0 + om))
+    a2 = om * om / (d1 * (1.0 + om))
+    bd[two] = -a2[:, None] * (u[two + 2] - u[two + 1])
+    if flare_mode == 1:
+        wgt = np.minimum(u, 0.0)
+    else:
+        wgt = 0.5 * (u - np.sqrt(u * u + flare_eps * flare_eps))
+    wgt[~active] = 0.0
+    return _Downstream(mode, c, ud, bd, wgt)
+
+
+@dataclass(frozen=True)
+class _SweepOutcome:
+    """Profiles and diagnostics of the swept march (private)."""
+
+    u: FloatArray
+    g: FloatArray
+    its: IntArray
+    status: tuple[int, int, float, float, int]
+    sweeps: int
+    sweep_change: float
+
+
+def _march_sweeps(
+    backend: str,
+    xi: FloatArray,
+    gap: FloatArray,
+    grid: _EtaGrid,
+    u_inlet: FloatArray,
+    g_inlet: float,
+    flare_mode: int,
+    flare_eps: float,
+    tol: float,
+    max_iter: int,
+    max_du: float,
+    sweep_tol: float,
+    max_sweeps: int,
+    start: FloatArray | None = None,
+    depth: int = _ANDERSON_DEPTH,
+) -> _SweepOutcome:
+    r"""Repeated marches that restore the reversed-flow convection ``u⁻ ∂ξu`` dropped by FLARE.
+
+    Sweep 1 is the FLARE march. If it meets no reversed flow, it is the result (attached flow
+    is untouched). Otherwise, from the first station ``i0`` with reversed flow (or where the
+    FLARE march failed), sweep 2 marches with ``|u| ∂ξu`` in reversed flow (well posed and
+    robust), and the following sweeps take ``u⁻ ∂ξu`` with ``∂ξu`` the downstream difference
+    on the previous sweep's profiles (:func:`_sweep_terms`) at every station where some sweep
+    had reversed flow. The sweep map ``S``: profiles ``u[i0:]`` in, profiles out, is iterated to
+    its fixed point with Anderson acceleration (depth ``depth``; the plain iteration
+    ``u ← S(u)`` diverges near the outlet in the in-vitro channel); a sweep that fails is
+    replaced by a half step towards it from the last good iterate. Converged when
+    ``max|S(u) − u| ≤ sweep_tol·max(1, max|u|)``; the fixed point solves the RNS/P equations
+    with ``u ∂ξu = u⁺ ∂ξ⁻u + u⁻ ∂ξ⁺u`` (upwind in both directions), i.e. the reversed flow
+    convected upstream. ``start`` (n, N+1), if given, replaces the ``|u| ∂ξu`` sweep as the
+    first iterate (a warm start from a neighbouring solution).
+    """
+    u, g, its, st = _march(backend, xi, gap, grid, u_inlet, g_inlet, flare_mode, flare_eps,
+                           tol, max_iter, max_du)
+    n = xi.size
+    reversed_ = np.any(u[:, 1:-1] < 0.0, axis=1)
+    if st[0] == 0 and not reversed_.any():
+        return _SweepOutcome(u, g, its, st, 1, 0.0)
+    if st[0] != 0 and st[1] < 2:
+        return _SweepOutcome(u, g, its, st, 1, math.inf)
+    i0 = int(np.argmax(reversed_)) if reversed_.any() else int(st[1])
+    sweeps = 1
+    if start is not None:
+        u = u.copy()
+        u[i0:] = start[i0:]
+        st = (0, -1, 0.0, 0.0, 0)
+    if st[0] != 0:
+        # the FLARE march failed (inside the bubble): start from |u| ∂ξu in reversed flow
+        mode = np.zeros(n, dtype=np.int64)
+        mode[i0:] = 2
+        zeros = np.zeros((n, grid.eta.size))
+        u, g, its, st = _march(backend, xi, gap, grid, u_inlet, g_inlet, flare_mode,
+                               flare_eps, tol, max_iter, max_du,
+                               _Downstream(mode, np.zeros(n), zeros, zeros, zeros))
+        sweeps = 2
+        if st[0] != 0:
+            return _SweepOutcome(u, g, its, st, 2, math.inf)
+    active = np.zeros(n, dtype=bool)
+    active[i0:] = np.any(u[i0:, 1:-1] < 0.0, axis=1)
+    base = u.copy()
+
+    def sweep(x: FloatArray) -> tuple[FloatArray, FloatArray, IntArray,
+                                      tuple[int, int, float, float, int]]:
+        prof = base.copy()
+        prof[i0:] = x.reshape(n - i0, -1)
+        return _march(backend, xi, gap, grid, u_inlet, g_inlet, flare_mode, flare_eps, tol,
+                      max_iter, max_du, _sweep_terms(xi, prof, active, flare_mode, flare_eps))
+
+    x = u[i0:].ravel()
+    hist_x: list[FloatArray] = []
+    hist_f: list[FloatArray] = []
+    last_good: tuple[FloatArray, FloatArray] | None = None
+    change = math.inf
+    step = 1.0
+    while sweeps < max_sweeps:
+        sweeps += 1
+        u_new, g_new, its_new, st = sweep(x)
+        if st[0] != 0:
+            if last_good is None or step < 1.0 / 64.0:
+                return _SweepOutcome(u_new, g_new, its_new, st, sweeps, change)
+            step *= 0.5  # back off: a damped plain step from the last good iterate
+            hist_x.clear()
+            hist_f.clear()
+            x = last_good[0] + step * last_good[1]
+            continue
+        u, g, its = u_new, g_new, its_new
+        grown = active[i0:] | np.any(u[i0:, 1:-1] < 0.0, axis=1)
+        f = u[i0:].ravel() - x
+        change = float(np.max(np.abs(f)))
+        if change <= sweep_tol * max(1.0, float(np.max(np.abs(u)))) and not (
+                grown != active[i0:]).any():
+            return _SweepOutcome(u, g, its, st, sweeps, change)
+        last_good = (x.copy(), f.copy())
+        step = min(1.0, 2.0 * step)
+        if (grown != active[i0:]).any():  # the bubble grew: a new map, a new history
+            active[i0:] = grown
+            hist_x.clear()
+            hist_f.clear()
+        hist_x.append(x.copy())
+        hist_f.append(f)
+        if len(hist_x) > depth + 1:
+            hist_x.pop(0)
+            hist_f.pop(0)
+        x = x + f
+        if len(hist_x) >= 2:
+            d_f = np.diff(np.array(hist_f), axis=0).T
+            d_x = np.diff(np.array(hist_x), axis=0).T
+            gamma = np.linalg.lstsq(d_f, f, rcond=None)[0]
+            x = x - (d_x + d_f) @ gamma
+    return _SweepOutcome(u, g, its, (4, n - 1, change, change, sweeps), sweeps, change)
+
+
 # ----------------------------------------------------------------------------------------
 # Public solvers
 # ----------------------------------------------------------------------------------------
@@ -538,6 +784,10 @@ def solve_rnsp(
     newton_tol: float = 1e-10,
     max_newton_iter: int = 50,
     backend: Backend = "numba",
+    reversed_flow: ReversedFlow = "flare",
+    sweep_tol: float = 1e-10,
+    max_sweeps: int = 2000,
+    sweep_start: ArrayLike | None = None,
 ) -> RNSPResult:
     r"""Solve the steady RNS/P equations in a 2D channel for a given flow rate.
 
@@ -584,6 +834,21 @@ def solve_rnsp(
         Compiled kernel (fast; O(N) elimination per Newton iteration) or the plain
         NumPy/SciPy path (LAPACK band LU); they implement one Newton iteration and agree to
         round-off.
+    reversed_flow : {"flare", "sweeps"}
+        ``"flare"``: one march, the reversed-flow convection dropped (FLARE). ``"sweeps"``:
+        the march is repeated with the reversed-flow convection ``u⁻ ∂ξu`` taken upwind from
+        the previous sweep's downstream stations until the profiles stop changing (see
+        ``_march_sweeps``); a channel without reversed flow takes one sweep and gets the FLARE
+        result exactly. Needs ``flare=True``.
+    sweep_tol : float
+        Convergence of the sweeps, in [1e-14, 1e-3]: ``max|u_k − u_{k−1}| ≤ sweep_tol·max(1,
+        max|u|)`` (scaled velocity) between the profiles fed to a sweep and those it returns.
+    max_sweeps : int
+        Sweeps allowed, in [2, 100000].
+    sweep_start : (n, n_eta + 1) array_like or None
+        Scaled velocity profiles (``RNSPResult.velocity_scaled`` of a neighbouring solve on
+        the same stations and grid) to start the sweeps from; only the converged result
+        matters, not the start, up to ``sweep_tol``.
 
     Returns
     -------
@@ -606,7 +871,14 @@ def solve_rnsp(
     −0.1…−0.2 U0) the FLARE-modified equations approach a singularity (where ``u_η = 0``
     inside the reversed layer the ξ-derivative drops out): Newton needs many iterations or
     fails, and refining Δξ makes it worse. Raising ``max_newton_iter`` sometimes gets through;
-    otherwise the case needs a global (non-marching) treatment or Navier–Stokes.
+    otherwise use ``reversed_flow="sweeps"``, which marches through the in-vitro bubble.
+    The sweeps' own limit: with small steps (Δξ ≲ ℓ/50 in the bubble of a = 0.6, λ = 2.5 h0 at
+    Re = 1000) the first swept march fails (the reversed layer locked to the previous
+    sweep's downstream profile by ``|u⁻|/Δξ`` conflicts with continuity); at ℓ/10 and ℓ/25 it
+    converges in 16–43 sweeps. In that bubble the restored convection is small (0.3 % of the
+    viscous term where the backflow is strongest), and the swept bubble (reattachment
+    17.0 h0, ℓ/25) is FLARE's at the same Δξ (17.1 h0): FLARE's shorter bubble at ℓ/100
+    (13.3 h0) is a Δξ effect.
     """
     x, yl, yu = _geometry(x_m, y_lower_m, y_upper_m)
     q_v = _positive_float("flow_rate_m3_s", flow_rate_m3_s)
@@ -629,6 +901,19 @@ def solve_rnsp(
         raise ValueError(f"flare_epsilon must be finite and >= 0, got {flare_epsilon!r}")
     if not (0.0 < newton_tol <= 1e-3):
         raise ValueError(f"newton_tol must lie in (0, 1e-3], got {newton_tol!r}")
+    if reversed_flow not in ("flare", "sweeps"):
+        raise ValueError(f"reversed_flow must be 'flare' or 'sweeps', got {reversed_flow!r}")
+    if reversed_flow == "sweeps" and not flare:
+        raise ValueError("reversed_flow='sweeps' needs flare=True (the first sweep is FLARE)")
+    if not (1e-14 <= sweep_tol <= 1e-3):
+        raise ValueError(f"sweep_tol must lie in [1e-14, 1e-3], got {sweep_tol!r}")
+    n_sweeps_max = _int_in("max_sweeps", max_sweeps, 2, 100000)
+    start = None
+    if sweep_start is not None:
+        start = np.array(sweep_start, dtype=float)
+        if start.shape != (x.size, int(n_eta) + 1) or not np.all(np.isfinite(start)):
+            raise ValueError(f"sweep_start must be a finite array of shape "
+                             f"{(x.size, int(n_eta) + 1)}, got shape {start.shape}")
     if (
         isinstance(max_newton_iter, bool)
         or not isinstance(max_newton_iter, int | np.integer)
@@ -652,43 +937,17 @@ def solve_rnsp(
     flare_mode = 0 if not flare else (1 if flare_epsilon == 0.0 else 2)
     max_du = 0.2
 
-    if backend == "numba":
-        from . import _numba
-
-        u_bar = np.zeros((x.size, grid.eta.size))
-        g_bar = np.zeros(x.size)
-        its = np.zeros(x.size, dtype=np.int64)
-        status = _numba.march(
-            xi,
-            gap,
-            grid.h,
-            grid.d1,
-            grid.d2,
-            grid.wq,
-            u_in,
-            g_in,
-            flare_mode,
-            float(flare_epsilon),
-            float(newton_tol),
-            int(max_newton_iter),
-            max_du,
-            u_bar,
-            g_bar,
-            its,
-        )
+    if reversed_flow == "sweeps":
+        out = _march_sweeps(backend, xi, gap, grid, u_in, g_in, flare_mode, float(flare_epsilon),
+                            float(newton_tol), int(max_newton_iter), max_du, float(sweep_tol),
+                            n_sweeps_max, start)
+        u_bar, g_bar, its, status = out.u, out.g, out.its, out.status
+        n_sweeps = out.sweeps
     else:
-        u_bar, g_bar, its, status = _march_numpy(
-            xi,
-            gap,
-            grid,
-            u_in,
-            g_in,
-            flare_mode,
-            float(flare_epsilon),
-            float(newton_tol),
-            int(max_newton_iter),
-            max_du,
-        )
+        u_bar, g_bar, its, status = _march(backend, xi, gap, grid, u_in, g_in, flare_mode,
+                                           float(flare_epsilon), float(newton_tol),
+                                           int(max_newton_iter), max_du)
+        n_sweeps = 1
     code, station, resid, last_du, n_it = (
         int(status[0]),
         int(status[1]),
@@ -701,7 +960,10 @@ def solve_rnsp(
             1: "Newton iteration did not converge",
             2: "non-finite values in the Newton iteration",
             3: "singular Newton matrix",
+            4: f"the sweeps did not converge in {n_sweeps} (last change {last_du:.3e})",
         }.get(code, "unknown failure")
+        if reversed_flow == "sweeps" and code != 4:
+            reason += f" (in sweep {n_sweeps})"
         raise RNSPConvergenceError(float(x[station]), station, resid, last_du, n_it, reason)
 
     if inlet == "flat":
@@ -736,6 +998,7 @@ def solve_rnsp(
         newton_iterations=_readonly(its),
         backend=str(backend),
         xi=_readonly(xi),
+        sweeps=int(n_sweeps),
     )
 
 
@@ -756,6 +1019,9 @@ def solve_rnsp_pressure_drop(
     newton_tol: float = 1e-10,
     max_newton_iter: int = 50,
     backend: Backend = "numba",
+    reversed_flow: ReversedFlow = "flare",
+    sweep_tol: float = 1e-10,
+    max_sweeps: int = 2000,
     rtol: float = 1e-10,
     max_evaluations: int = 60,
 ) -> RNSPResult:
@@ -769,7 +1035,8 @@ def solve_rnsp_pressure_drop(
     Parameters
     ----------
     x_m, y_lower_m, y_upper_m, width_m, density_kg_m3, viscosity_Pa_s, inlet, n_eta,
-    eta_clustering, flare, flare_epsilon, newton_tol, max_newton_iter, backend
+    eta_clustering, flare, flare_epsilon, newton_tol, max_newton_iter, backend,
+    reversed_flow, sweep_tol, max_sweeps
         As in :func:`solve_rnsp`.
     pressure_drop_Pa : float
         Imposed ``p(x0) − p(x_end)`` (Pa), > 0.
@@ -809,7 +1076,8 @@ def solve_rnsp_pressure_drop(
             x, yl, yu, q, width_m=w, density_kg_m3=rho, viscosity_Pa_s=mu, inlet=inlet,
             n_eta=n_eta, eta_clustering=eta_clustering, flare=flare,
             flare_epsilon=flare_epsilon, newton_tol=newton_tol,
-            max_newton_iter=max_newton_iter, backend=backend)
+            max_newton_iter=max_newton_iter, backend=backend, reversed_flow=reversed_flow,
+            sweep_tol=sweep_tol, max_sweeps=max_sweeps)
         return marches[q].pressure_drop_Pa
 
     q_est = bernoulli_poiseuille_flow_rate(x, yu - yl, w, rho, mu, dp)

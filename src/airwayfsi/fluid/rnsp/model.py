@@ -26,12 +26,20 @@ splits a :class:`~airwayfsi.fluid.base.Channel` into three regions and imposes
      ``x_s`` (the march is parabolic: what lies downstream cannot change anything upstream);
      the dead-water region carries no shear. If the flow does not separate inside the channel,
      the jet leaves at the last station, ``Δp = p0 − p(x_end)``.
-   * ``"recovery"``: the RNS/P march (with FLARE in reversed flow) continues to the last
-     station and ``Δp = p0 − p(x_end)``: the pressure recovers behind the throat as RNS/P
-     predicts. This needs the march to get through the separated region, which a single FLARE
-     march cannot do in large bubbles with strong backflow (it fails in the in-vitro channel,
-     about 5 mm behind the throat); a failure raises
-     :class:`~airwayfsi.fluid.rnsp.RNSPConvergenceError`.
+   * ``"recovery"``: the RNS/P march continues to the last station and
+     ``Δp = p0 − p(x_end)``: the pressure recovers behind the throat as RNS/P predicts. This
+     needs the march to get through the separated region. A single FLARE march
+     (``reversed_flow="flare"``) cannot in large bubbles with strong backflow: in the rigid
+     in-vitro channel it fails 4.7–8.8 mm behind the throat for Δp = 600–10 Pa (h = 1.8–4.3 hc,
+     reversed flow 21–26 % of the start's bulk velocity). With ``reversed_flow="sweeps"`` the
+     march is repeated with the reversed-flow convection restored
+     (:func:`~airwayfsi.fluid.rnsp.solve_rnsp`) and reaches the outlet; on the default
+     tanh-clustered cross-channel grid at Δp = 10 and 50 Pa but not 200 Pa (the sweeps fail
+     at the last stations, where the jet is thin in a wide gap), on a uniform grid
+     (``eta_clustering=0``) up to 600 Pa (measured: 1200 Pa fails at the outlet). Successive
+     marches of the flow-rate root find start their sweeps from the previous march's
+     profiles. A failure
+     raises :class:`~airwayfsi.fluid.rnsp.RNSPConvergenceError`.
 
 Grids
 -----
@@ -98,10 +106,17 @@ from .._flow_rate import (
     bernoulli_poiseuille_flow_rate,
     flow_rate_for_pressure_drop,
 )
-from ..base import Channel, FluidSolution, JacobianKind, check_constriction
+from ..base import (
+    Channel,
+    FluidSolution,
+    JacobianKind,
+    check_constriction,
+    finite_difference_jacobian,
+)
 from .march import (
     Backend,
     InletKind,
+    ReversedFlow,
     RNSPBracketError,
     RNSPConvergenceError,
     RNSPResult,
@@ -176,6 +191,15 @@ class RNSP:
         Smoothing of the FLARE switch (scaled velocity), ≥ 0.
     max_root_iterations : int
         Evaluations of ``Δp(Q)`` (one march each) allowed in the flow-rate root find, ≥ 4.
+    reversed_flow : {"flare", "sweeps"}
+        Reversed-flow convection of the march (:func:`~airwayfsi.fluid.rnsp.solve_rnsp`):
+        dropped (FLARE, one march) or restored by repeated sweeps (needed for recovery mode
+        through the in-vitro bubble; the Jacobian is then taken by central differences).
+    sweep_tol : float
+        Convergence of the sweeps on the scaled velocity, in [1e-14, 1e-3]. ``Δp(Q)`` is
+        then smooth to about this level, so keep ``pressure_drop_rtol`` ≥ 10·sweep_tol.
+    max_sweeps : int
+        Sweeps allowed per march, in [2, 100000].
     """
 
     density_kg_m3: float = AIR_DENSITY_KG_M3
@@ -192,6 +216,9 @@ class RNSP:
     max_newton_iter: int = 50
     flare_epsilon: float = 1e-3
     max_root_iterations: int = 60
+    reversed_flow: ReversedFlow = "flare"
+    sweep_tol: float = 1e-11
+    max_sweeps: int = 5000
     name: str = "rnsp"
 
     def __post_init__(self) -> None:
@@ -220,6 +247,12 @@ class RNSP:
             raise ValueError(f"newton_tol must lie in (0, 1e-3], got {self.newton_tol!r}")
         if not (math.isfinite(self.flare_epsilon) and self.flare_epsilon >= 0.0):
             raise ValueError(f"flare_epsilon must be finite and >= 0, got {self.flare_epsilon!r}")
+        if self.reversed_flow not in ("flare", "sweeps"):
+            raise ValueError(
+                f"reversed_flow must be 'flare' or 'sweeps', got {self.reversed_flow!r}")
+        if not (1e-14 <= self.sweep_tol <= 1e-3):
+            raise ValueError(f"sweep_tol must lie in [1e-14, 1e-3], got {self.sweep_tol!r}")
+        int_in("max_sweeps", self.max_sweeps, 2, 100000)
 
     # ------------------------------------------------------------------------------------
     # Grid
@@ -255,8 +288,10 @@ class RNSP:
     # ------------------------------------------------------------------------------------
     @property
     def jacobian_kind(self) -> JacobianKind:
-        """``"exact"``: :meth:`pressure_jacobian` is the tangent-linear march (see there)."""
-        return "exact"
+        """``"exact"``: :meth:`pressure_jacobian` is the tangent-linear march (see there);
+        ``"finite-difference"`` with ``reversed_flow="sweeps"`` (the tangent march is that of
+        the single FLARE march)."""
+        return "finite-difference" if self.reversed_flow == "sweeps" else "exact"
 
     def pressure_jacobian(
         self, channel: Channel, pressure_drop_Pa: float, outlet_pressure_Pa: float = 0.0
@@ -289,6 +324,8 @@ class RNSP:
         n = channel.x_m.size
         if dp == 0.0:
             return np.zeros((n, n))  # p = ps whatever the gap
+        if self.reversed_flow == "sweeps":
+            return finite_difference_jacobian(self, channel, dp, outlet_pressure_Pa)
         grid = self.march_grid(channel)
         check_constriction(channel, "RNS/P")
         ev = _Evaluator(self, channel, grid)
@@ -594,6 +631,8 @@ class _Evaluator:
             if wide.size:
                 self.n_stop = min(self.n_full, i_min + int(wide[0]) + 1)
         self.marches = 0
+        #: scaled profiles of the last swept march: the warm start of the next one
+        self.sweep_start: FloatArray | None = None
 
     def inlet_drop(self, q: float) -> float:
         """``p(x_start) − p0`` (Pa): Bernoulli from the inlet area to the domain start."""
@@ -615,14 +654,35 @@ class _Evaluator:
         return -(self.inlet_drop(march.flow_rate_m3_s) + p_cut)
 
     def _march(self, q: float, n: int, tol_factor: float = 1.0) -> RNSPResult:
-        m = self.model
         self.marches += 1
+        start = self.sweep_start if self.sweep_start is not None and (
+            self.sweep_start.shape[0] == n) else None
+        march = self._solve(q, n, tol_factor, start)
+        if march.sweeps > 1:
+            self.sweep_start = np.asarray(march.velocity_scaled)
+        return march
+
+    def _solve(self, q: float, n: int, tol_factor: float,
+               start: FloatArray | None) -> RNSPResult:
+        """A march; with sweeps warm-started from ``start``, and repeated cold if that fails."""
+        try:
+            return self._solve_once(q, n, tol_factor, start)
+        except RNSPConvergenceError:
+            if start is None:
+                raise
+            return self._solve_once(q, n, tol_factor, None)  # a cold start of the sweeps
+
+    def _solve_once(self, q: float, n: int, tol_factor: float,
+                    start: FloatArray | None) -> RNSPResult:
+        m = self.model
         return solve_rnsp(
             self.grid.x_m[:n], 0.0, self.grid.h_m[:n], q, width_m=self.channel.width_m,
             density_kg_m3=m.density_kg_m3, viscosity_Pa_s=m.viscosity_Pa_s, inlet=m.inlet,
             n_eta=m.n_eta, eta_clustering=m.eta_clustering, flare=True,
             flare_epsilon=m.flare_epsilon, newton_tol=min(1e-3, m.newton_tol * tol_factor),
-            max_newton_iter=m.max_newton_iter, backend=m.backend)
+            max_newton_iter=m.max_newton_iter, backend=m.backend,
+            reversed_flow=m.reversed_flow, sweep_tol=m.sweep_tol, max_sweeps=m.max_sweeps,
+            sweep_start=start)
 
     def _march_retry(self, q: float, n: int) -> RNSPResult:
         """A march; one that fails is repeated with a 100× looser Newton tolerance.

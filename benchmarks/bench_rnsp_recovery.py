@@ -5,12 +5,14 @@ Run:  .venv/bin/python benchmarks/bench_rnsp_recovery.py [--dp 50 200 600] [--co
 On the in-vitro case of Table 1 (default mesh), for each pressure drop Δp: the rigid-channel
 flow rate and throat pressure of Bernoulli (the case's model), RNS/P with the jet (default) and
 RNS/P in recovery mode (``downstream="recovery"``, ``reversed_flow="sweeps"``, uniform
-cross-channel grid: the tanh-clustered default under-resolves the jet at the outlet, where
-the sweeps then fail above Δp ≈ 100 Pa), with the wall time and the sweeps of the last march.
-With ``--coupled`` also the coupled narrowing ``hc_rest − hc`` of each model (the recovery
-mode's Jacobian is by central differences, so this is slow: minutes per Δp). With ``--ns``
-only the Navier–Stokes reference of ``tests/test_rnsp_sweeps.py`` (rigid in-vitro channel of
-the coarse test mesh, Re = 100; about 6 min) and the swept RNS/P at the same flow rate.
+cross-channel grid: on the tanh-clustered default the sweeps fail at the outlet from
+Δp ≈ 200 Pa), with the wall time and the sweeps of the last march, and the one-way narrowing
+``hc_rest − hc`` of the wall loaded by that rigid-channel pressure (one wall response, no
+feedback; it differs from the coupled narrowing by the small change of the load as the gap
+narrows by 0.2 %). With ``--coupled`` also the coupled narrowing of each model (slow in
+recovery mode: every coupling iteration is a swept root find). With ``--ns`` only the
+Navier–Stokes reference of ``tests/test_rnsp_sweeps.py`` (rigid in-vitro channel of the
+coarse test mesh, Re = 100; about 6 min) and the swept RNS/P at the same flow rate.
 """
 
 from __future__ import annotations
@@ -44,7 +46,8 @@ def main() -> None:
         "RNS/P recovery": RNSP(downstream="recovery", reversed_flow="sweeps",
                                eta_clustering=0.0, pressure_drop_rtol=1e-9),
     }
-    head = "| Δp (Pa) | model | Q (L/s) | throat p (Pa) | solve (s) | sweeps |"
+    head = ("| Δp (Pa) | model | Q (L/s) | throat p (Pa) | solve (s) | sweeps |"
+            " one-way hc_rest − hc (µm) |")
     if args.coupled:
         head += " coupled hc_rest − hc (µm) | coupled (s) |"
     print(head)
@@ -59,8 +62,12 @@ def main() -> None:
                 sol = model.solve(ch, dp)
                 sweeps = "-"
             t_solve = time.perf_counter() - t0
+            zero = np.zeros(case.wall.state_size)
+            z = case.wall.response(sol, zero)
+            one_way = 1e6 * (case.wall.constriction(zero)[1] - case.wall.constriction(z)[1])
             row = (f"| {dp:g} | {name} | {1e3 * sol.flow_rate_m3_s:.5f} | "
-                   f"{float(np.min(sol.pressure_Pa)):.2f} | {t_solve:.1f} | {sweeps} |")
+                   f"{float(np.min(sol.pressure_Pa)):.2f} | {t_solve:.1f} | {sweeps} | "
+                   f"{one_way:.4f} |")
             if args.coupled:
                 t0 = time.perf_counter()
                 cs = solve_coupled(case.wall, model, dp)

@@ -229,3 +229,23 @@ def test_recovery_against_navier_stokes_on_the_invitro_channel() -> None:
     assert r.reattachment_x_m is None
     assert r.separation_x_m is not None
     assert 0.0 < r.separation_x_m * 1e3 - NS_INVITRO_RE100["separation_mm"] < 1.0
+
+
+@pytest.mark.slow
+def test_sweeps_are_second_order_in_xi() -> None:
+    """The swept solution of the strong bump on ℓ/5, ℓ/10, ℓ/20 steps: observed order of the
+    pressure at 20 h0 and of the reattachment point ≥ 1.8 (measured 2.41 and 2.56; BDF2 both
+    ways), reattachment 17.41, 17.02, 16.95 h0."""
+    p20, reatt = [], []
+    for pts in (5, 10, 20):
+        xi, gap = strong_bump(points_per_ell=pts)
+        r = scaled_channel(xi, gap, reynolds=RE, n_eta=40, reversed_flow="sweeps",
+                           sweep_tol=1e-12)
+        xh = r.x_m / r.reference_gap_m
+        p = r.pressure_scaled - np.interp(-4.0, xh, r.pressure_scaled)
+        p20.append(float(np.interp(20.0, xh, p)))
+        assert r.reattachment_x_m is not None
+        reatt.append(r.reattachment_x_m / r.reference_gap_m)
+    for v in (p20, reatt):
+        assert np.log2(abs(v[0] - v[1]) / abs(v[1] - v[2])) > 1.8, v
+    assert reatt[-1] == pytest.approx(16.95, abs=0.01)

@@ -875,10 +875,12 @@ def solve_rnsp(
     The sweeps' own limit: with small steps (Δξ ≲ ℓ/50 in the bubble of a = 0.6, λ = 2.5 h0 at
     Re = 1000) the first swept march fails (the reversed layer locked to the previous
     sweep's downstream profile by ``|u⁻|/Δξ`` conflicts with continuity); at ℓ/10 and ℓ/25 it
-    converges in 16–43 sweeps. In that bubble the restored convection is small (0.3 % of the
-    viscous term where the backflow is strongest), and the swept bubble (reattachment
-    17.0 h0, ℓ/25) is FLARE's at the same Δξ (17.1 h0): FLARE's shorter bubble at ℓ/100
-    (13.3 h0) is a Δξ effect.
+    converges in 16–43 sweeps, second order in Δξ (reattachment 17.41, 17.02, 16.95 h0 at
+    ℓ/5, ℓ/10, ℓ/20, N = 40). There the restored convection is small (0.3 % of the viscous
+    term where the backflow is strongest) and FLARE gives nearly the same bubble at the same
+    steps (N = 100: FLARE 17.09 h0, sweeps 17.07 h0 at ℓ/25), but FLARE jumps to a shorter
+    one from ℓ/50 on (12.8, 13.3 h0 at ℓ/50, ℓ/100; Navier–Stokes 8.9 h0): two discrete
+    branches, of which the sweeps follow the first.
     """
     x, yl, yu = _geometry(x_m, y_lower_m, y_upper_m)
     q_v = _positive_float("flow_rate_m3_s", flow_rate_m3_s)

@@ -229,8 +229,9 @@ def test_insensitive_to_the_domain_start_ratio(coarse_case: af.Case) -> None:
 
 
 def test_recovery_mode_fails_in_the_invitro_separated_region(coarse_case: af.Case) -> None:
-    """The single FLARE march cannot get through the large bubble behind the cylinder (about
-    4 mm behind the throat): recovery mode raises; jet mode (the default) does not need it."""
+    """The single FLARE march cannot get through the large bubble behind the cylinder (4.7 mm
+    behind the throat at 600 Pa): recovery mode with FLARE raises; jet mode (the default) does
+    not need it, and ``reversed_flow="sweeps"`` crosses it (tests/test_rnsp_sweeps.py)."""
     ch = invitro_channel(coarse_case)
     with pytest.raises(RNSPConvergenceError):
         RNSP(downstream="recovery").solve(ch, 600.0)

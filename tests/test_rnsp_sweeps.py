@@ -249,3 +249,19 @@ def test_sweeps_are_second_order_in_xi() -> None:
     for v in (p20, reatt):
         assert np.log2(abs(v[0] - v[1]) / abs(v[1] - v[2])) > 1.8, v
     assert reatt[-1] == pytest.approx(16.95, abs=0.01)
+
+
+@pytest.mark.slow
+def test_recovery_model_crosses_the_invitro_bubble() -> None:
+    """``RNSP(downstream="recovery", reversed_flow="sweeps")`` on the rigid in-vitro channel
+    at 50 Pa: the root find converges (its marches warm-started), the pressure recovers to ps
+    at the outlet, and against the jet the flow rate is 3.8 % higher and the throat suction
+    1.58× (measured 0.22899 against 0.22066 L/s, −10.67 against −6.75 Pa)."""
+    ch = invitro_channel()
+    rec = RNSP(downstream="recovery", reversed_flow="sweeps", eta_clustering=0.0,
+               pressure_drop_rtol=1e-9).solve(ch, 50.0)
+    jet = RNSP().solve(ch, 50.0)
+    assert rec.pressure_Pa[-1] == pytest.approx(0.0, abs=1e-6)
+    assert rec.flow_rate_m3_s / jet.flow_rate_m3_s == pytest.approx(1.038, abs=0.005)
+    assert np.min(rec.pressure_Pa) / np.min(jet.pressure_Pa) == pytest.approx(1.58, abs=0.02)
+    assert rec.extras["marches"] <= 8

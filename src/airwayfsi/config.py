@@ -208,9 +208,9 @@ class CouplingConfig(_Section):
     contact: bool = Field(
         False, description="Frictionless contact with the opposite wall: a gap that closes is "
         "a converged closed state (no flow; p0 upstream and ps downstream of the contact, the "
-        "contact pressure alone in the contact zone) instead of a closure outcome. Needs a linear "
-        "solid (its compliance operator; first-order or exact wall) and a strategy other than "
-        "Newton.")
+        "contact pressure alone in the contact zone) instead of a closure outcome. Needs a "
+        "strategy other than Newton; a linear solid (its compliance operator; first-order or "
+        "exact wall) or a large-deformation one (exact wall; contact solved in its equilibrium).")
     operator: Literal["auto", "compliance", "direct"] = Field(
         "auto", description="Wall operator: a dense compliance matrix built once (one solve per "
         "fluid-grid node), a sparse solve per iteration, or auto (compliance for sweeps).")
@@ -632,9 +632,6 @@ class Config(_Section):
             if self.coupling.operator == "compliance":
                 raise ValueError("coupling.operator = 'compliance' needs material.model = "
                                  "'linear'")
-            if self.coupling.contact:
-                raise ValueError("coupling.contact needs material.model = 'linear' (contact "
-                                 "is solved on the compliance operator)")
         if self.surgery and self.case != "palate":
             raise ValueError("[[surgery]] applies to case = 'palate' only")
         for i, op in enumerate(self.surgery):

@@ -46,6 +46,7 @@ from ..coupling import (
     sweep,
     trace_branch,
 )
+from ..coupling.contact import contact_solid_state
 from ..errors import ConfigError
 from ..fluid import RNSP, Bernoulli, FluidModel
 from ..io.results import ExtraFiles
@@ -365,17 +366,15 @@ class Case:
         """Full displacement and solid-pressure fields of a converged solution; a closed state's
         contact pressure loads the wetted surface with the fluid's (its wall state is the
         response to both)."""
-        fluid = solution.fluid
-        if solution.contact is not None and solution.contact.closed:
-            fluid = replace(fluid, pressure_Pa=fluid.pressure_Pa + solution.contact.load)
-        state = self.wall.solid_state(fluid, solution.state_m)
+        state = contact_solid_state(self.wall, solution.fluid, solution.state_m,
+                                    solution.contact)
         if self.displacement_scale == 1.0:
             return state
         return replace(state, displacement=state.displacement * self.displacement_scale)
 
     def station_points_m(self) -> FloatArray | None:
         """The fluid stations' points on the wetted surface at rest (2, n) (m), where the wall
-        has them one to one (the first-order walls), else None."""
+        has them one to one (every wall but the Winkler one), else None."""
         points = getattr(self.wall, "station_points_m", None)
         return None if points is None else np.asarray(points())
 

@@ -12,7 +12,12 @@ is linearised about each iterate (exact at the converged state; :func:`contact_r
 On a first-order wall (state ``d``, gap ``h = h_rest − d``, ``d = C p``) the contact
 pressure ``λ`` (Pa) acts at the stations as the fluid pressure does, ``d = C (p + λ)``:
 ``q = h_rest − C p``, ``M = −C``, restricted to the stations that their own pressure moves
-away from the opposite wall (not those held by a clamp).
+away from the opposite wall (not those held by a clamp). The hyperelastic wall has no
+compliance operator: its contact is solved inside the nonlinear equilibrium
+(:meth:`~airwayfsi.coupling.hyperelastic_wall.HyperelasticWall.contact_equilibrium`, a
+semi-smooth Newton method on nodal forces normal to the opposite wall, the gap tolerance
+``1e-10`` of the smallest rest gap), and its station contact pressure is the nodal force
+divided by the node's tributary length on the deformed surface.
 
 A channel whose gap falls below the closure floor (``coupling.closure_gap_fraction`` of the rest
 constriction height) carries no flow: its stations upstream of the first closed station see
@@ -30,16 +35,18 @@ reports that it did not converge, with its smallest gap.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .._types import FloatArray
 from ..errors import ContactError
 from ..fluid.base import Channel, FluidSolution
+from ..solid import SolidState
 from ..solid.contact import solve_lcp
-from .exact_wall import ExactFEWall
-from .walls import GapWall, Wall
+from .exact_wall import DeformedInterface, ExactFEWall
+from .hyperelastic_wall import HyperelasticWall
+from .walls import GapWall, SolidWall, Wall
 
 
 @dataclass(frozen=True)
@@ -80,10 +87,25 @@ class WallContact:
 
 def supports_contact(wall: Wall) -> str | None:
     """None when ``wall`` can carry contact, else why not."""
+    if isinstance(wall, HyperelasticWall):
+        return None
     if isinstance(wall, GapWall | ExactFEWall):
         return None if wall.compliance is not None else "the wall has no compliance operator"
     return (f"contact is implemented for the linear solid's walls (first-order or exact "
-            f"geometry), not for a {type(wall).__name__}")
+            f"geometry) and the hyperelastic wall, not for a {type(wall).__name__}")
+
+
+def _hyperelastic_contact_response(wall: HyperelasticWall, fluid: FluidSolution
+                                   ) -> tuple[FloatArray, WallContact]:
+    """Contact on the hyperelastic wall, solved in its equilibrium; the station contact
+    pressure (Pa) is the normal nodal force ``λ`` (N/m) over the node's tributary length on
+    the deformed surface (exact for a uniform pressure)."""
+    c = wall.contact_equilibrium(fluid.pressure_Pa - wall.tissue_pressure_Pa)
+    z = wall._sample(c.state)
+    force = np.zeros(wall.stations.size)
+    force[wall.contact_stations] = c.force_N_m
+    load = force / wall.tributary_lengths(z)[wall.stations]
+    return z, WallContact(wall._geometry(z).s, load, load > 0, c.iterations)
 
 
 def _exact_contact_response(wall: ExactFEWall, fluid: FluidSolution, state: FloatArray
@@ -124,6 +146,8 @@ def contact_response(wall: Wall, fluid: FluidSolution, state: FloatArray
     why = supports_contact(wall)
     if why is not None:
         raise ValueError(f"coupling.contact: {why}")
+    if isinstance(wall, HyperelasticWall):
+        return _hyperelastic_contact_response(wall, fluid)
     if isinstance(wall, ExactFEWall):
         return _exact_contact_response(wall, fluid, state)
     assert isinstance(wall, GapWall)
@@ -153,7 +177,7 @@ def project_open(wall: Wall, state: FloatArray) -> FloatArray:
     """The nearest state with ``h ≥ 0`` at every station: componentwise on a first-order
     wall; on an exact-geometry wall each station node with a negative gap moved back along
     its gap direction by the gap (twice, for the curvature of the opposite wall)."""
-    if isinstance(wall, ExactFEWall):
+    if isinstance(wall, DeformedInterface):
         z = np.array(state, dtype=float, copy=True)
         n = wall.n_nodes
         for _ in range(2):
@@ -167,6 +191,18 @@ def project_open(wall: Wall, state: FloatArray) -> FloatArray:
     if not isinstance(wall, GapWall):
         raise ValueError(f"coupling.contact: {supports_contact(wall)}")
     return np.asarray(np.minimum(state, wall.h_rest_m))
+
+
+def contact_solid_state(wall: SolidWall, fluid: FluidSolution, state: FloatArray,
+                        contact: WallContact | None) -> SolidState:
+    """The solid state of a coupled state with its contact loads: on the hyperelastic wall the
+    equilibrium with contact under the fluid's pressure (its contact forces among the loads);
+    on a linear wall the response to the fluid and contact pressures together."""
+    if contact is None or not contact.closed:
+        return wall.solid_state(fluid, state)
+    if isinstance(wall, HyperelasticWall):
+        return wall.contact_solid_state(fluid)
+    return wall.solid_state(replace(fluid, pressure_Pa=fluid.pressure_Pa + contact.load), state)
 
 
 def is_closed(channel: Channel, floor_m: float) -> bool:

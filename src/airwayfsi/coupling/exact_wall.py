@@ -229,6 +229,11 @@ class DeformedInterface:
         self._cache = (key, geo)
         return geo
 
+    def station_points_m(self) -> FloatArray:
+        """The stations' nodes at rest (2, n_s) (m): where a station field (the contact
+        pressure) lives on the solid's mesh."""
+        return np.asarray(self.chain.points_m[:, self.stations])
+
     def interface(self, state: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The moved stations (2, n_s) and their closest points on the opposite wall (m)."""
         g = self._geometry(state)

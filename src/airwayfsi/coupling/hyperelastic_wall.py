@@ -16,7 +16,12 @@ previous one (its loads to the new ones, in ``load_steps`` steps the first time)
 iteration near convergence costs one or two Newton iterations.
 
 There is no compliance operator: the coupling uses a strategy that needs none (Aitken,
-constant relaxation, IQN-ILS). A solid that does not reach equilibrium raises
+constant relaxation, IQN-ILS). Contact with the opposite wall (``coupling.contact``) is solved
+inside the equilibrium (:meth:`HyperelasticWall.contact_equilibrium`): the stations' nodes may
+not cross the opposite wall, ``h ≥ 0`` with the gap the fluid sees, and a station node in
+contact carries a nodal force normal to the opposite wall (semi-smooth Newton,
+:func:`~airwayfsi.solid.hyperelastic_contact.solve_with_obstacle`). A solid that does not
+reach equilibrium raises
 :class:`~airwayfsi.errors.SolidSolveError` (a load step that fails after its halvings, an
 inverted element), which the coupling reports with where it happened.
 """
@@ -29,10 +34,17 @@ from dataclasses import replace
 import numpy as np
 
 from .._types import FloatArray
+from ..errors import SolidSolveError
 from ..fluid.base import FluidModel, FluidSolution
+from ..geometry.polygon import closest_points
 from ..solid import SolidState
 from ..solid.hyperelastic import HyperelasticResult, HyperelasticSolid, NewtonSettings, PressureLoad
-from .exact_wall import DeformedInterface, OppositeWall
+from ..solid.hyperelastic_contact import ObstacleContact, solve_with_obstacle
+from .exact_wall import _DPHI, _PHI, _Q_W, DeformedInterface, OppositeWall, PolylineWall
+
+#: Contact: accepted penetration and gap of the station nodes in contact, relative to the
+#: smallest rest gap of the stations.
+CONTACT_GAP_TOLERANCE = 1e-10
 
 
 class HyperelasticWall(DeformedInterface):
@@ -93,6 +105,16 @@ class HyperelasticWall(DeformedInterface):
         self.newton_iterations: list[int] = []
         self._last: HyperelasticResult | None = None
         self._memo: tuple[bytes, HyperelasticResult] | None = None
+        self._contact_memo: tuple[bytes, ObstacleContact] | None = None
+        self._last_force: np.ndarray | None = None
+        self._last_pressure: FloatArray | None = None
+        # contact candidates: the stations' nodes that are not fully clamped
+        dx = self.chain.dofs_x[self.stations]
+        dy = self.chain.dofs_y[self.stations]
+        held = np.isin(dx, solid.dirichlet_dofs) & np.isin(dy, solid.dirichlet_dofs)
+        #: Indices (into the stations) of the nodes that may touch the opposite wall.
+        self.contact_stations = np.flatnonzero(~held)
+        self._contact_dofs = np.vstack([dx[~held], dy[~held]])
 
     # ------------------------------------------------------------------ no compliance operator
 
@@ -149,6 +171,7 @@ class HyperelasticWall(DeformedInterface):
         self.solves += 1
         self.newton_iterations.append(int(sum(result.iterations)))
         self._last = result
+        self._last_pressure = np.asarray(pressure_Pa, dtype=float)
         self._memo = (key, result)
         return result
 
@@ -169,3 +192,99 @@ class HyperelasticWall(DeformedInterface):
         """Forget the last equilibrium (the next solve starts from rest)."""
         self._last = None
         self._memo = None
+        self._contact_memo = None
+        self._last_force = None
+        self._last_pressure = None
+
+    # ------------------------------------------------------------------ contact
+
+    def _obstacle(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The gap (m) of points (2, k) to the opposite wall and the unit directions towards
+        it (2, k). On a polyline the direction is its segment's normal where the closest point
+        slides along a segment (``(q − P)/h`` in exact arithmetic, but free of the round-off
+        of a point on the wall), ``(q − P)/h`` where it is a vertex, and there, for a point
+        on the wall, the bisector of the two segments' normals."""
+        h, _, e, _ = self.opposite.gap(points)
+        if not isinstance(self.opposite, PolylineWall):
+            return np.asarray(h), np.asarray(e)
+        poly = self.opposite.points_m
+        _, _, seg, t = closest_points(points, poly)
+        tan = np.diff(poly, axis=1)
+        tan = tan / np.hypot(*tan)
+        normal = self.opposite.side * np.vstack([tan[1], -tan[0]])  # (2, segments)
+        out = np.array(e, dtype=float, copy=True)
+        slides = (t > 0.0) & (t < 1.0)
+        out[:, slides] = normal[:, seg[slides]]
+        length = float(np.min(np.hypot(*np.diff(poly, axis=1))))
+        on_vertex = ~slides & (np.abs(h) < 1e-6 * length)
+        if np.any(on_vertex):
+            k = seg[on_vertex] + np.where(t[on_vertex] >= 1.0, 1, 0)  # the vertex's index
+            a = normal[:, np.clip(k - 1, 0, normal.shape[1] - 1)]
+            b = normal[:, np.clip(k, 0, normal.shape[1] - 1)]
+            out[:, on_vertex] = (a + b) / np.hypot(*(a + b))
+        return np.asarray(h), out
+
+    def contact_equilibrium(self, pressure_Pa: FloatArray) -> ObstacleContact:
+        """The solid's equilibrium under the station pressures (Pa) with the stations' nodes
+        kept off the opposite wall (frictionless contact, module docstring), from the last
+        one and its contact forces; its gap tolerance is :data:`CONTACT_GAP_TOLERANCE` of the
+        smallest rest gap."""
+        key = np.asarray(pressure_Pa, dtype=float).tobytes()
+        if self._contact_memo is not None and self._contact_memo[0] == key:
+            return self._contact_memo[1]
+        target = np.asarray(pressure_Pa, dtype=float)
+        tol = CONTACT_GAP_TOLERANCE * float(np.min(self.h_rest_stations))
+
+        def solve(p: FloatArray) -> ObstacleContact:
+            return solve_with_obstacle(
+                self.solid, self._contact_dofs, self._obstacle, tol, pressures=self._loads(p),
+                initial=self._last, force_N_m=self._last_force,
+                n_steps=self.load_steps if self._last is None else 1, newton=self.newton)
+
+        try:
+            out = solve(target)
+        except SolidSolveError:
+            if self._last_pressure is None:
+                raise
+            # continuation in the station pressures from the last equilibrium's, the step
+            # halved on failure (at most 6 times) and doubled after a success
+            start, s, ds = self._last_pressure, 0.0, 0.5
+            while s < 1.0:
+                s1 = min(1.0, s + ds)
+                try:
+                    out = solve(start + s1 * (target - start))
+                except SolidSolveError:
+                    if ds < 1.0 / 64:
+                        raise
+                    ds /= 2
+                    continue
+                self._last, self._last_force, s = out.state, out.force_N_m, s1
+                ds = min(2 * ds, 1.0)
+        self._last_pressure = target
+        self.solves += out.iterations
+        self.newton_iterations.append(out.newton_iterations)
+        self._last = out.state
+        self._last_force = out.force_N_m
+        self._memo = None
+        self._contact_memo = (key, out)
+        return out
+
+    def tributary_lengths(self, state: FloatArray) -> FloatArray:
+        """``L_c = ∫ φ_c |P′(t)| dt`` (m) of each chain node on the deformed surface of
+        ``state``: the nodal force of a unit uniform traction, so that ``f_c / L_c`` is a
+        pressure (Pa) that is exact for a uniform one."""
+        pts = self._points(state)
+        nf = self.chain.facets.size
+        k = np.arange(nf)
+        nodes = np.vstack([2 * k, 2 * k + 1, 2 * k + 2])  # (3, nf)
+        tan = np.einsum("anf,nq->afq", pts[:, nodes], _DPHI)  # (2, nf, 6)
+        w = np.einsum("q,cq,fq->fc", _Q_W, _PHI, np.hypot(tan[0], tan[1]))  # (nf, 3)
+        out = np.zeros(self.n_nodes)
+        np.add.at(out, nodes.T, w)
+        return out
+
+    def contact_solid_state(self, fluid: FluidSolution) -> HyperelasticResult:
+        """The solid's equilibrium under a coupled state's pressure with contact: its loads
+        (``loads.nodal``) carry the contact forces (the state of the last contact solve under
+        that pressure, else solved from the last one)."""
+        return self.contact_equilibrium(fluid.pressure_Pa - self.tissue_pressure_Pa).state

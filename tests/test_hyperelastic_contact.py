@@ -146,3 +146,42 @@ def test_the_contact_solver_reports_what_it_cannot_do(coarse: Hertz) -> None:
         solve_with_obstacle(coarse.solid, coarse.dofs, gap, 1e-12 * DELTA, max_iterations=1)
     with pytest.raises(ValueError, match="gap_tolerance_m"):
         solve_with_obstacle(coarse.solid, coarse.dofs, gap, 0.0)
+
+
+def test_the_neo_hookean_palate_closes_passively_with_the_signorini_conditions() -> None:
+    """The neo-Hookean velum (coarse palate mesh) under 300 Pa of tissue pressure and no
+    intraluminal pressure (above its passive closing pressure): the contact solved inside its
+    equilibrium touches the opposite wall at one station (5 semi-smooth iterations,
+    measured), the gap there 1.6e-13 m (tolerance 1e-10 of the 8.5 mm rest gap), no
+    penetration, the station contact pressure ≥ 0 and zero where the gap is open, and the
+    equilibrium with the contact forces balanced to 2e-12 (asserted 1e-8); the closed state's
+    solid state is that equilibrium."""
+    import airwayfsi as af
+    from airwayfsi.config import config_from_dict
+    from airwayfsi.coupling.contact import contact_response, contact_solid_state
+    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE, HyperelasticWall
+    from airwayfsi.fluid.base import FluidSolution
+
+    case = af.build_case(config_from_dict({
+        "case": "palate", "material": {"model": "neo-hookean"},
+        "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
+        "fluid": {"tissue_pressure_Pa": 300.0}, "coupling": {"contact": True}}))
+    wall = case.wall
+    assert isinstance(wall, HyperelasticWall)
+    z0 = np.zeros(wall.state_size)
+    x = wall.channel(z0).x_m
+    fluid = FluidSolution(x, np.zeros(x.size), 0.0, float(x[0]), 0.0, None, 0.0, "none")
+    z, c = contact_response(wall, fluid, z0)
+    h = wall.channel(z).h_m
+    tol = CONTACT_GAP_TOLERANCE * float(np.min(wall.h_rest_stations))
+    assert c.closed and 1 <= int(np.sum(c.active)) <= 3 and c.iterations <= 8
+    assert np.min(h) >= -tol and np.max(np.abs(h[c.active])) <= tol
+    assert np.all(c.load >= 0) and np.all(c.load[h > tol] == 0)
+    assert 1e3 < float(np.max(c.load)) < 1e4  # measured 4.6 kPa
+    state = contact_solid_state(wall, fluid, z, c)
+    loads = state.loads  # type: ignore[attr-defined]
+    r = wall.solid.residual(state, loads)
+    free = np.setdiff1d(np.arange(wall.solid.ndofs_u), wall.solid.dirichlet_dofs)
+    contact_force = loads.nodal[free]
+    assert np.linalg.norm(r[free]) < 1e-8 * np.linalg.norm(contact_force)
+    assert np.max(np.abs(wall._sample(state) - z)) == 0.0

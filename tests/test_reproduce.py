@@ -341,3 +341,22 @@ def test_the_setup_as_built_and_its_effective_modulus(
     assert (out / "setup_as_built.png").is_file() and (out / "setup_as_built.csv").is_file()
     md = (out / "report.md").read_text()
     assert "effective modulus E = " in md
+
+
+@pytest.mark.slow
+def test_pressure_recovery_answers_the_fig8_question() -> None:
+    """At 10 Pa on the rigid in-vitro channel: RNS/P with the jet narrows the channel (one way)
+    within 3 % of Bernoulli; with pressure recovery through the separated region by about 15 %
+    more (measured +14.6 % on the default mesh, benchmarks/RESULTS.md §16)."""
+    from airwayfsi.reproduce.recovery import recovery_comparison
+    from airwayfsi.reproduce.report import recovery_section
+
+    rows = recovery_comparison({}, (10.0,))
+    by = {r.model: r for r in rows}
+    assert not any(r.note for r in rows), [r.note for r in rows]
+    b = by["Bernoulli"].one_way_reduction_m
+    assert b > 0
+    assert abs(by["RNS/P, jet"].one_way_reduction_m / b - 1) < 0.03
+    assert 0.10 < by["RNS/P, recovery"].one_way_reduction_m / b - 1 < 0.20
+    text = "\n".join(recovery_section(rows))
+    assert "with pressure recovery behind the throat, +1" in text

@@ -919,16 +919,24 @@ def reproduce(
     out: OutOption = Path("results/reproduction"),
     quick: Annotated[bool, typer.Option(help="Coarse meshes and few points (a smoke test).")]
     = False,
+    recovery: Annotated[bool, typer.Option(
+        help="Also answer the fig. 8 question: RNS/P with pressure recovery through the "
+             "separated region against the jet and Bernoulli (about a minute per Δp).")]
+    = False,
     force: ForceOption = False,
 ) -> None:
     """Rebuild every result of the paper's section 3 with a report (report.md, report.html).
 
     Exits with 4 if a case could not be run (it is listed in the report).
     """
+    from dataclasses import replace
+
     from .reproduce import QUICK, ReproduceSettings
     from .reproduce import reproduce as run_reproduction
 
     settings = QUICK if quick else ReproduceSettings()
+    if recovery:
+        settings = replace(settings, recovery=True)
     t0 = time.perf_counter()
     _check_out(out, [], force)
     with _guard(), console.status("reproducing") as status:

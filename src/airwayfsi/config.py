@@ -124,7 +124,13 @@ class FluidConfig(_Section):
         "k·hc upstream of the throat (k, -); Bernoulli carries the pressure upstream of it.")
     rnsp_downstream: Literal["jet", "recovery"] = Field(
         "jet", description="RNS/P downstream of separation: a free jet with p = ps from the "
-        "separation point (zero wall shear) on, or the RNS/P march (with FLARE) to the outlet.")
+        "separation point (zero wall shear) on, or the RNS/P march to the outlet (see "
+        "rnsp_reversed_flow).")
+    rnsp_reversed_flow: Literal["flare", "sweeps"] = Field(
+        "flare", description="RNS/P in reversed flow: FLARE (the reversed convection dropped, "
+        "one march) or repeated sweeps that restore it from the previous sweep until it is "
+        "converged, which lets the recovery mode cross the whole separated region behind the "
+        "in-vitro cylinder (use rnsp_eta_clustering = 0 there; slower: many marches).")
     rnsp_inlet: Literal["flat", "poiseuille"] = Field(
         "flat", description="RNS/P velocity profile at the domain start.")
     rnsp_n_eta: int = Field(100, ge=8, le=20000,

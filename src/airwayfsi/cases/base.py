@@ -66,7 +66,7 @@ def make_fluid(f: FluidConfig) -> FluidModel:
                     inlet=f.rnsp_inlet, start_ratio=f.rnsp_start_ratio,
                     downstream=f.rnsp_downstream, n_x=f.rnsp_n_x, backend=f.rnsp_backend,
                     pressure_drop_rtol=f.rnsp_pressure_tolerance,
-                    newton_tol=f.rnsp_newton_tolerance)
+                    newton_tol=f.rnsp_newton_tolerance, reversed_flow=f.rnsp_reversed_flow)
     raise ValueError(f"fluid.model: unknown model {f.model!r}")
 
 

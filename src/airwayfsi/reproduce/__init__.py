@@ -14,6 +14,8 @@
   the closing pressure drop, and the palate's closed branch with contact and its reopening;
 * beyond the paper, the in-vitro tube as built (:mod:`.setup`): the solid cylinder against the
   latex shell around its water core and the 3D tube, the effective modulus that matches them;
+* on request (``settings.recovery``), the fig. 8 question (:mod:`.recovery`): Bernoulli against
+  RNS/P with the jet and with pressure recovery through the whole separated region;
 
 checks each qualitative claim of the paper's sections 3–4 from the computed numbers, and writes
 ``report.md``, a self-contained ``report.html``, the figures (PNG) and the data behind every
@@ -37,6 +39,7 @@ from ..errors import AirwayFSIError
 from ..io.results import curve_columns, write_csv, write_files, write_json
 from ..io.safe import atomic_directory, check_output_directory
 from .claims import Claim, check_claims
+from .recovery import RecoveryRow, recovery_comparison
 from .report import (
     MATERIAL_NAMES,
     apnea_numbers,
@@ -114,10 +117,14 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
                                    include_3d=settings.setup_3d, progress=say)
         except AirwayFSIError as err:
             skipped.append(f"the in-vitro setup as built: failed ({type(err).__name__}: {err})")
+    recovery_rows: list[RecoveryRow] = []
+    if settings.recovery:
+        recovery_rows = recovery_comparison(base, settings.recovery_pressure_drops_Pa, say)
     claims = check_claims(runs)
     numbers = key_numbers(runs, sens, solids)
     numbers["apnea"] = apnea_numbers(apnea_runs)
     numbers["setup_as_built"] = setup_numbers(setup)
+    numbers["recovery"] = [r.__dict__ for r in recovery_rows]
     say("writing the report")
     with atomic_directory(out, force=force) as tmp:
         figs = (_figures(runs, sens, tmp, solids) + _apnea_figures(apnea_runs, tmp)
@@ -126,7 +133,7 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
         meta = {"run_time_s": elapsed, "versions": versions(), "skipped": skipped}
         write_json(tmp / "numbers.json", {**numbers, "claims": [c.__dict__ for c in claims]})
         md = markdown(runs, claims, sens, figs, meta, solids, apnea_runs,
-                      settings.apnea_downstream_Pa, setup)
+                      settings.apnea_downstream_Pa, setup, recovery_rows)
         (tmp / "report.md").write_text(md, encoding="utf-8")
         (tmp / "report.html").write_text(to_html(md, tmp, figs), encoding="utf-8")
     return {**numbers, "claims": claims, "skipped": skipped}

@@ -15,6 +15,7 @@ import numpy as np
 
 from .._version import __version__
 from .claims import Claim
+from .recovery import RecoveryRow
 from .runs import ApneaRun, CaseRun, SolidModelComparison
 from .setup import SetupAsBuilt
 
@@ -320,6 +321,51 @@ def setup_section(setup: SetupAsBuilt | None, table1_Pa: float) -> list[str]:
     lines.append(reading)
     return parts + lines + [""]
 
+
+def recovery_section(rows: list[RecoveryRow]) -> list[str]:
+    """The fig. 8 question: the one-way narrowing of each fluid model against Bernoulli's at
+    each pressure drop (sentences from the numbers)."""
+    if not rows:
+        return ["## Pressure recovery behind the throat (the paper's fig. 8 question)", "",
+                "Not run here (`airwayfsi reproduce --recovery`, about a minute per pressure "
+                "drop): RNS/P marched through the whole separated region, against the jet and "
+                "Bernoulli; measured in `benchmarks/RESULTS.md` §16.", ""]
+    bern = {r.pressure_drop_Pa: r for r in rows if r.model == "Bernoulli"}
+    table = []
+    for r in rows:
+        b = bern.get(r.pressure_drop_Pa)
+        ratio = (r.one_way_reduction_m / b.one_way_reduction_m - 1
+                 if b is not None and np.isfinite(r.one_way_reduction_m) else float("nan"))
+        table.append([r.model, f"{r.pressure_drop_Pa:g}",
+                      "failed" if r.note else f"{r.flow_rate_m3_s:.5e}",
+                      "" if r.note else f"{r.throat_pressure_Pa:.4g}",
+                      "" if r.note else f"{r.one_way_reduction_m * 1e6:.4f}",
+                      "" if r.note else f"{100 * ratio:+.2f} %", f"{r.seconds:.1f}"])
+    parts = ["## Pressure recovery behind the throat (the paper's fig. 8 question)", "",
+             "The rigid in-vitro channel's pressure with each fluid model loads the wall once "
+             "(the one-way reduction of h_c; at Table 1 it is within 0.1 % of the coupled "
+             "one). RNS/P with recovery is marched through the whole separated region by "
+             "repeated sweeps that restore the reversed-flow convection FLARE drops.", "",
+             _table(["model", "Δp (Pa)", "φ (m³/s)", "smallest wall pressure (Pa)",
+                     "h_c,rest − h_c (µm)", "against Bernoulli", "time (s)"], table), ""]
+    rec = [r for r in rows if r.model == "RNS/P, recovery" and not r.note
+           and r.pressure_drop_Pa in bern]
+    jet = [r for r in rows if r.model == "RNS/P, jet" and not r.note
+           and r.pressure_drop_Pa in bern]
+    if rec and jet:
+        def spread(sel: list[RecoveryRow]) -> str:
+            v = [100 * (r.one_way_reduction_m / bern[r.pressure_drop_Pa].one_way_reduction_m
+                        - 1) for r in sel]
+            return f"{min(v):+.1f} % to {max(v):+.1f} %"
+        parts += [f"- With the jet, RNS/P narrows the channel {spread(jet)} from Bernoulli; "
+                  f"with pressure recovery behind the throat, {spread(rec)}: the recovery, "
+                  "not the boundary layers, is what can make the two models differ "
+                  "markedly, as the paper's fig. 8 shows. Against steady Navier–Stokes on "
+                  "this channel at Re = 100 (the largest it reaches) RNS/P over-recovers "
+                  "(wall pressure within 4.4 % of the drop, separation 21 % late), so this "
+                  "difference is an upper estimate.", ""]
+    return parts
+
 def _table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
@@ -330,7 +376,8 @@ def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str,
               figs: list[tuple[str, str]], meta: dict[str, Any],
               solids: list[SolidModelComparison] | None = None,
               apnea_runs: list[ApneaRun] | None = None, downstream_Pa: float = -600.0,
-              setup: SetupAsBuilt | None = None) -> str:
+              setup: SetupAsBuilt | None = None,
+              recovery: list[RecoveryRow] | None = None) -> str:
     parts = ["# Reproduction of Chouly et al., *Reproduction of hypopnea phenomenon using a "
              "physical and numerical model*, section 3", "",
              f"airwayfsi {__version__}; run time {meta['run_time_s']:.1f} s.", ""]
@@ -379,6 +426,7 @@ def markdown(runs: dict[str, CaseRun], claims: list[Claim], sens: list[dict[str,
     parts += solid_model_section(solids or [])
     parts += apnea_section(apnea_runs or [], downstream_Pa)
     parts += setup_section(setup, runs["in-vitro, Bernoulli"].config.fluid.pressure_drop_Pa)
+    parts += recovery_section(recovery or [])
     parts += ["## Figures", ""]
     for name, caption in figs:
         parts += [f"![{caption}]({name})", "", f"*{caption}* (data: CSV files alongside)", ""]

@@ -59,6 +59,10 @@ class ReproduceSettings:
         The in-vitro tube as built (:mod:`.setup`): the solid cylinder, the latex shells and
         (``setup_3d``) the 3D tube at these pressure drops (Pa; 5 Pa among them, where the
         effective modulus is matched).
+    recovery, recovery_pressure_drops_Pa
+        The paper's fig. 8 question (:mod:`.recovery`): Bernoulli, RNS/P with the jet and RNS/P
+        with recovery through the separated region at these pressure drops (Pa). Off by
+        default: a swept recovery solve takes about a minute at 600 Pa.
     """
 
     sweep_points: int = 13
@@ -77,6 +81,8 @@ class ReproduceSettings:
     apnea_downstream_Pa: float = -600.0
     apnea_soft_modulus_Pa: float = 5e3
     setup_as_built: bool = True
+    recovery: bool = False
+    recovery_pressure_drops_Pa: tuple[float, ...] = (10.0, 50.0, 600.0)
     setup_3d: bool = True
     setup_pressure_drops_Pa: tuple[float, ...] = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0,
                                                   600.0)

@@ -5,7 +5,8 @@ Run:  .venv/bin/python benchmarks/bench_shell.py [--repeats 7]
 Both linear, Bernoulli, exact-geometry wall, compliance operator built at set-up (cold cache).
 The solid cylinder at Table 1 (Δp = 600 Pa; Aitken, its default, and Newton); the shell
 (``case = "invitro-shell"``, defaults: t = 0.3 mm, Newton; and IQN-ILS) at Δp = 5 Pa, where
-its steady state is open (it closes before Table 1's 600 Pa), and a 2 mm shell at 600 Pa.
+its steady state is open (it closes before Table 1's 600 Pa), the same on the graded ring mesh
+(``shell.mesh = "graded"``), and a 2 mm shell at 600 Pa.
 Prints set-up and the median time of one steady state (the target: ≤ 5 ms for the shell).
 """
 
@@ -34,6 +35,11 @@ def main() -> None:
         ("shell t = 0.3 mm, Newton", {"case": "invitro-shell", "coupling": coupling}, 5.0),
         ("shell t = 0.3 mm, IQN-ILS", {"case": "invitro-shell",
                                        "coupling": {**coupling, "strategy": "iqn-ils"}}, 5.0),
+        ("shell t = 0.3 mm, graded mesh, Newton", {"case": "invitro-shell", "coupling": coupling,
+                                                   "shell": {"mesh": "graded"}}, 5.0),
+        ("shell t = 0.3 mm, graded mesh, IQN-ILS", {
+            "case": "invitro-shell", "coupling": {**coupling, "strategy": "iqn-ils"},
+            "shell": {"mesh": "graded"}}, 5.0),
         ("shell t = 2 mm, Newton", {"case": "invitro-shell", "coupling": coupling,
                                     "shell": {"thickness_m": 2e-3},
                                     "mesh": {"size_min_m": 6.7e-4, "size_max_m": 1e-3}}, 600.0),

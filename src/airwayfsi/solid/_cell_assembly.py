@@ -64,9 +64,6 @@ class CellAssembly:
         self.dx = np.asarray(basis_u.dx)  # (nel, nqp)
         # (nel, nqp, nb, 4): the gradient of each basis function, components iJ flattened
         self.grad = np.ascontiguousarray(grad.reshape(nb, 4, nel, nqp).transpose(2, 3, 0, 1))
-        # (nel, nb, nqp·4): each basis function's gradient at all points of its element
-        self._grad_rows = np.ascontiguousarray(self.grad.transpose(0, 2, 1, 3).reshape(
-            nel, nb, 4 * nqp))
         # rows (test) and columns (trial) of the local matrices as scikit-fem orders them:
         # entry (j, i, e) is K[dofs[i, e], dofs[j, e]]
         self._uu = _Pattern(np.broadcast_to(self.dofs_u[None, :, :], (nb, nb, nel)).ravel(),
@@ -100,10 +97,9 @@ class CellAssembly:
 
     def stress_vector(self, P: np.ndarray) -> np.ndarray:
         """``∫ P : ∇φ_a dX`` for ``P (2, 2, nel, nqp)``, shape ``(N_u,)``."""
-        Pw = (P.reshape(4, self.nel, self.nqp) * self.dx).transpose(1, 2, 0).reshape(
-            self.nel, 4 * self.nqp)
-        local = np.matmul(self._grad_rows, Pw[:, :, None])[:, :, 0]  # (nel, nb)
-        return np.bincount(self.dofs_u.T.ravel(), local.ravel(), minlength=self.n_u)
+        Pw = (P.reshape(4, self.nel, self.nqp) * self.dx).transpose(1, 2, 0)  # (nel, nqp, 4)
+        local = np.einsum("eqak,eqk->ae", self.grad, Pw)
+        return np.bincount(self.dofs_u.ravel(), local.ravel(), minlength=self.n_u)
 
     def tangent_matrix(self, A: np.ndarray) -> sp.csr_matrix:
         """``∫ ∇φ_a : A : ∇φ_b dX`` for ``A (2, 2, 2, 2, nel, nqp)``, CSR ``(N_u, N_u)``."""
@@ -111,7 +107,8 @@ class CellAssembly:
         Ap = A.reshape(4, 4, nel, nqp).transpose(2, 3, 0, 1)  # (nel, nqp, 4, 4)
         T = np.matmul(self.grad, Ap) * self.dx[:, :, None, None]  # (nel, nqp, nb, 4): test
         Tm = T.transpose(0, 2, 1, 3).reshape(nel, nb, 4 * nqp)
-        local = np.matmul(Tm, self._grad_rows.transpose(0, 2, 1))  # (nel, test, trial)
+        Gm = self.grad.transpose(0, 2, 1, 3).reshape(nel, nb, 4 * nqp)
+        local = np.matmul(Tm, Gm.transpose(0, 2, 1))  # (nel, test, trial)
         return self._uu.matrix(local.transpose(2, 1, 0).ravel())  # (trial, test, nel)
 
     def coupling_matrix(self, G: np.ndarray) -> sp.csr_matrix:

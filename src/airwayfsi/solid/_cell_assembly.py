@@ -85,10 +85,10 @@ class CellAssembly:
     def gradient(self, u: np.ndarray) -> np.ndarray:
         """``H = ∇u`` at the quadrature points, shape ``(2, 2, nel, nqp)``."""
         ue = np.asarray(u)[self.dofs_u].T  # (nel, nb)
-        h = np.matmul(ue[:, None, None, :], self.grad)[:, :, 0, :]  # (nel, nqp, 4)
+        h = np.einsum("eqak,ea->keq", self.grad, ue)
         # C order: the constitutive law's contractions over trailing point axes are ~7× slower
-        # on a strided array
-        return np.ascontiguousarray(h.transpose(2, 0, 1)).reshape(2, 2, self.nel, self.nqp)
+        # on the strided array einsum returns
+        return np.ascontiguousarray(h).reshape(2, 2, self.nel, self.nqp)
 
     def interpolate_p(self, p: np.ndarray) -> np.ndarray:
         """The scalar field ``p`` at the quadrature points, shape ``(nel, nqp)``."""

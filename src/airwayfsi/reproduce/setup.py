@@ -171,11 +171,11 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
             return _narrowing_of(solid, dp) - target
 
         hi = match_Pa
-        while excess(hi) < 0:
+        at_hi = excess(hi)
+        while at_hi < 0 and hi <= 1e7:
             hi *= 4.0
-            if hi > 1e7:
-                break
-        if excess(hi) >= 0:
+            at_hi = excess(hi)
+        if at_hi >= 0:
             dp_star = brentq(excess, 0.25 * hi if hi > match_Pa else 0.0, hi, xtol=1e-10,
                              rtol=1e-12)
             e_eff = float(e0 * match_Pa / dp_star)

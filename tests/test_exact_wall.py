@@ -127,6 +127,19 @@ def test_the_follower_load_has_the_resultant_and_moment_of_a_uniform_pressure(
         assert moment == pytest.approx(-p * (b @ b - a @ a) / 2, rel=1e-10)
 
 
+def test_the_nodal_forces_are_the_load_matrix_times_the_pressure(case: af.Case) -> None:
+    """``forces`` (summed edge by edge) equals ``G(z) E p`` from the assembled load matrix the
+    Jacobian uses, for a deformed surface and a non-uniform pressure."""
+    wall = case.wall
+    assert isinstance(wall, ExactFEWall)
+    rng = np.random.default_rng(5)
+    z = 1e-4 * rng.standard_normal(wall.state_size)
+    p = 100.0 * rng.standard_normal(wall.stations.size)
+    ref = wall._load_matrix(z) @ (wall.extension @ p)
+    np.testing.assert_allclose(wall.forces(p, z), ref, rtol=0,
+                               atol=1e-13 * np.max(np.abs(ref)))
+
+
 PALATE = {"case": "palate", "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3}}
 
 

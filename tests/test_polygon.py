@@ -61,3 +61,30 @@ def test_closest_points_on_a_polyline() -> None:
     assert np.allclose(d, [0.5, 1.0, np.hypot(0.5, 0.5), 1.0])
     assert seg.tolist() == [0, 1, 0, 0]
     assert np.allclose(t, [0.5, 0.5, 1.0, 0.0])
+
+
+def test_the_pairwise_and_r_tree_searches_find_the_same_closest_points() -> None:
+    """Both nearest-segment searches of ``closest_points`` (pairwise NumPy below
+    ``PAIRWISE_LIMIT``, shapely's R-tree above): the same segments, feet and distances on a
+    wavy polyline, for random points and for points placed exactly on its vertices (two
+    equally near segments: the first, t = 1)."""
+    from airwayfsi.geometry import polygon
+
+    rng = np.random.default_rng(7)
+    x = np.linspace(0.0, 1.0, 60)
+    line = np.vstack([x, 0.1 * np.sin(9 * x)])
+    pts = np.hstack([rng.uniform(-0.2, 1.2, (2, 300)), line[:, 1:-1] + [[0.0], [0.05]],
+                     line[:, 5:40]])
+    limit = polygon.PAIRWISE_LIMIT
+    try:
+        polygon.PAIRWISE_LIMIT = 0
+        rtree = closest_points(pts, line)
+        polygon.PAIRWISE_LIMIT = pts.shape[1] * line.shape[1]
+        pairwise = closest_points(pts, line)
+    finally:
+        polygon.PAIRWISE_LIMIT = limit
+    assert np.array_equal(rtree[2], pairwise[2])
+    for a, b in zip(rtree, pairwise, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+    on_vertex = pairwise[1][-35:]
+    assert np.all(on_vertex == 0.0)

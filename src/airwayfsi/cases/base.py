@@ -306,11 +306,11 @@ class Case:
 
     def prepare_sweep(self, points: int) -> None:
         """Build (or load) the compliance matrix when a sweep of ``points`` Δp values will need
-        more sparse solves (≈ 8 per point) than building it costs (one per grid node), or when
-        the strategy is Newton."""
+        more sparse solves (≈ 8 per point) than building it costs
+        (:data:`COMPLIANCE_BUILD_SOLVES`), or when the strategy is Newton."""
         if not self.wall.supports_compliance:
             return
-        if (8 * points > self.wall.compliance_shape[1] or self.config.coupling.strategy == "newton"
+        if (8 * points > COMPLIANCE_BUILD_SOLVES or self.config.coupling.strategy == "newton"
                 or self.config.coupling.contact):
             self.ensure_compliance()
 
@@ -341,6 +341,7 @@ class Case:
         pressure, no flow, at which the lumen closes (the other faces at their reference
         pressure); see :mod:`airwayfsi.coupling.pcrit`. :class:`~airwayfsi.coupling.PcritError`
         names the range searched when it does not close there."""
+        self.ensure_compliance()  # the search's wall states take hundreds of solves
         return passive_pcrit(self.wall, lowest_Pa)
 
     def pcrit(self, downstream_Pa: float | None = None) -> ClinicalPcrit:
@@ -460,6 +461,14 @@ def flat_config(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[f"{prefix}{k}"] = v
     return out
+
+
+#: What building a linear wall's compliance operator costs, in sparse solves of its solid:
+#: one refactorisation with the wetted dofs ordered last and a dense inverse of their Schur
+#: complement, 0.35–0.50 s against 3.8–10.5 ms a solve on the default in-vitro and palate
+#: meshes, exact and first-order walls (47–91 solves' worth, at load ≈ 3). A sweep or search
+#: expected to need more solves than this builds it first.
+COMPLIANCE_BUILD_SOLVES = 100
 
 
 #: A case builder: a validated configuration → a prepared :class:`Case`.

@@ -49,7 +49,6 @@ from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import minimize_scalar
 
 from .._types import FloatArray
 from ..errors import GeometryError
@@ -88,6 +87,12 @@ def _hats(t: FloatArray) -> FloatArray:
 
 
 _HAT = _hats(_Q_T)
+
+#: The constriction's search on a curved opposite wall: samples per edge and zoom rounds
+#: (each round shrinks the interval to 2/16 of itself: 8 rounds reach 6e-8 in ``t``, a few
+#: nm along an edge; the gap, quadratic about its minimum, is then within 1e-15 m).
+_ZOOM_POINTS = 17
+_ZOOM_ROUNDS = 8
 
 
 @dataclass(frozen=True)
@@ -264,10 +269,10 @@ class DeformedInterface:
         k_hi = min((last - 1) // 2, i_min // 2 + 2)
         best = (float(geo.s[int(np.argmin(geo.h))]), float(np.min(geo.h)))
         best_t = None
-        for k in range(k_lo, k_hi + 1):
-            p3 = pts[:, 2 * k:2 * k + 3]
-            if isinstance(self.opposite, FlatWall):
-                y0, ym, y1 = p3[1]
+        edges = np.arange(k_lo, k_hi + 1)
+        if isinstance(self.opposite, FlatWall):
+            for k in edges:
+                y0, ym, y1 = pts[1, 2 * k:2 * k + 3]
                 a = 2 * y0 - 4 * ym + 2 * y1  # y(t) = y0 + b t + a t²
                 b = -3 * y0 + 4 * ym - y1
                 if a >= 0:
@@ -275,19 +280,16 @@ class DeformedInterface:
                 t = -b / (2 * a)
                 if not 0.0 < t < 1.0:
                     continue
-                y = y0 + b * t + a * t * t
-                h = self.opposite.height_m - y
-            else:
-                def gap(tt: float, p3: FloatArray = p3) -> float:
-                    pt = p3 @ _shape(np.array([tt]))[0]
-                    return float(self.opposite.gap(pt)[0][0])
-
-                r = minimize_scalar(gap, bounds=(0.0, 1.0), method="bounded",
-                                    options={"xatol": 1e-10})
-                t, h = float(r.x), float(r.fun)
-            if h < best[1]:
-                best = (0.0, float(h))
-                best_t = (k, t)
+                h = self.opposite.height_m - (y0 + b * t + a * t * t)
+                if h < best[1]:
+                    best = (0.0, float(h))
+                    best_t = (int(k), float(t))
+        else:
+            t_min, h_min = self._edge_minima(pts, edges)
+            for k, t, h in zip(edges, t_min, h_min, strict=True):
+                if h < best[1]:
+                    best = (0.0, float(h))
+                    best_t = (int(k), float(t))
         if best_t is None:
             return best
         k, t = best_t
@@ -299,6 +301,28 @@ class DeformedInterface:
         seg = b_pt - a_pt
         frac = float(np.clip(np.dot(pt - a_pt, seg) / max(float(seg @ seg), 1e-300), 0, 1))
         return float(geo.s[j - 1] + frac * (geo.s[j] - geo.s[j - 1])), best[1]
+
+    def _edge_minima(self, pts: FloatArray, edges: np.ndarray) -> tuple[FloatArray, FloatArray]:
+        """The smallest gap to a curved opposite wall on each of ``edges`` of the deformed P2
+        surface ``pts`` (2, n_c) and its edge parameter ``t``: a zoom on every edge at once
+        (:data:`_ZOOM_POINTS` samples of ``t``, then the interval of two samples around the
+        smallest, :data:`_ZOOM_ROUNDS` times, to ``t`` within 6e-8), one gap evaluation of
+        all the edges' samples per round."""
+        p3 = np.stack([pts[:, 2 * k:2 * k + 3] for k in edges])  # (E, 2, 3)
+        lo = np.zeros(edges.size)
+        width = np.ones(edges.size)
+        frac = np.linspace(0.0, 1.0, _ZOOM_POINTS)
+        for _ in range(_ZOOM_ROUNDS):
+            t = lo[:, None] + width[:, None] * frac  # (E, m)
+            phi = _shape(t.ravel())[0].reshape(3, edges.size, _ZOOM_POINTS)
+            xy = np.einsum("ean,nem->aem", p3, phi).reshape(2, -1)
+            h = self.opposite.gap(xy)[0].reshape(edges.size, _ZOOM_POINTS)
+            i = np.argmin(h, axis=1)
+            step = width / (_ZOOM_POINTS - 1)
+            t_best = t[np.arange(edges.size), i]
+            lo = np.clip(t_best - step, 0.0, 1.0)
+            width = np.clip(t_best + step, 0.0, 1.0) - lo
+        return t_best, h[np.arange(edges.size), i]
 
     def _streamwise_jacobian(self, geo: _Geometry) -> FloatArray:
         """``S_z = ∂s/∂z`` (n_s, 2 n_c): how the stations' streamwise coordinates move.
@@ -443,8 +467,21 @@ class ExactFEWall(LinearFEWall, DeformedInterface):
 
     def forces(self, pressure_Pa: FloatArray, state: FloatArray) -> FloatArray:
         """Nodal forces (N/m per unit depth) on the chain, ``(F_x, F_y)``, shape (2 n_c,), of
-        the station pressures (Pa) acting on the surface of ``state``."""
-        return np.asarray(self._load_matrix(state) @ (self.extension @ pressure_Pa))
+        the station pressures (Pa) acting on the surface of ``state``: ``G(z) E p``, summed
+        edge by edge without forming ``G`` (the same quadrature as :meth:`_load_matrix`)."""
+        pts = self._points(state)
+        nf = self.chain.facets.size
+        k = np.arange(nf)
+        nodes = np.vstack([2 * k, 2 * k + 1, 2 * k + 2])  # (3, nf)
+        tan = np.einsum("anf,nq->afq", pts[:, nodes], _DPHI)  # P' at the quadrature points
+        p_q = np.asarray(self.extension @ pressure_Pa)[nodes].T @ _HAT  # (nf, 6)
+        # F_(c,α) on edge f: −Σ_q w φ_c p (R P')_α, R P' = sign (P'_y, −P'_x)
+        wp = -self._sign * _Q_W * p_q  # (nf, 6)
+        fx = np.einsum("cq,fq->cf", _PHI, wp * tan[1])
+        fy = np.einsum("cq,fq->cf", _PHI, wp * -tan[0])
+        n = self.n_nodes
+        out = np.bincount(nodes.ravel(), fx.ravel(), minlength=n)
+        return np.concatenate([out, np.bincount(nodes.ravel(), fy.ravel(), minlength=n)])
 
     def response(self, fluid: FluidSolution, state: FloatArray) -> FloatArray:
         """``z̃ = C F + z_ref`` (or a sparse solve with ``operator = "direct"``)."""

@@ -4,9 +4,11 @@ point location, closest points and the local thickness.
 Pure functions of coordinate arrays; no file I/O. A closed polygon does not repeat its first
 vertex; an open polyline is a chain of ``n − 1`` segments.
 
-The predicates and searches (segment intersections, simplicity, point in polygon, nearest
-segment) are shapely's (GEOS: exact predicates, R-trees); the signed area and the perimeter
-stay one-line NumPy formulas (shapely's area has no sign), and the local thickness (a
+The predicates and searches (segment intersections, simplicity, point in polygon, the nearest
+segment of many points) are shapely's (GEOS: exact predicates, R-trees); the nearest segment of
+a few points to a short polyline is a pairwise NumPy search (:data:`PAIRWISE_LIMIT`: there
+shapely's cost is making its geometry objects); the signed area and the perimeter stay
+one-line NumPy formulas (shapely's area has no sign), and the local thickness (a
 shrinking-ball radius per vertex) has no shapely equivalent.
 """
 
@@ -81,13 +83,22 @@ def points_in_polygon(x: FloatArray, polygon: FloatArray) -> np.ndarray:
     return np.asarray(shapely.contains_xy(poly, x[0], x[1]), dtype=bool)
 
 
+#: Largest ``points × segments`` for which :func:`closest_points` compares every pair with
+#: NumPy instead of querying shapely's R-tree. Below it the pairwise search is the faster one
+#: (a coupled solve asks for the gaps of ~150 stations to a ~120-segment wall thousands of
+#: times: 0.15 ms against shapely's 2.6 ms a call, whose cost is building the geometry
+#: objects); above it the R-tree's O(k log m) wins.
+PAIRWISE_LIMIT = 1_000_000
+
+
 def closest_points(points: FloatArray, polyline: FloatArray,
                    ) -> tuple[FloatArray, FloatArray, np.ndarray, FloatArray]:
     """Closest points of an open polyline (2, m) to each of ``points`` (2, k).
 
     Returns ``(q, dist, segment, t)``: the closest points (2, k), their distances (k,), the
-    segment index (k,) and the parameter ``t ∈ [0, 1]`` along that segment. The nearest
-    segment is shapely's (an R-tree query; of equally near segments the first), the foot
+    segment index (k,) and the parameter ``t ∈ [0, 1]`` along that segment (of equally near
+    segments the first). The nearest segment is found by comparing every pair when
+    ``k·(m − 1) ≤`` :data:`PAIRWISE_LIMIT`, otherwise by shapely's R-tree query; the foot
     point on it is evaluated here so that ``q`` lies exactly on that segment.
     """
     pts = np.asarray(points, dtype=float)
@@ -96,7 +107,38 @@ def closest_points(points: FloatArray, polyline: FloatArray,
     k = pts.shape[1]
     if k == 0:
         return np.zeros((2, 0)), np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0)
-    tree = shapely.STRtree(_segments(a, polyline[:, 1:]))
+    ll = np.maximum(np.sum(ab * ab, axis=0), 1e-300)
+    if k * a.shape[1] <= PAIRWISE_LIMIT:
+        j = _nearest_segments_pairwise(pts, a, ab, ll)
+    else:
+        j = _nearest_segments_rtree(pts, polyline)
+    aj, abj = a[:, j], ab[:, j]
+    t = np.clip(np.sum((pts - aj) * abj, axis=0) / ll[j], 0.0, 1.0)
+    q = aj + t * abj
+    return q, np.hypot(*(pts - q)), j, t
+
+
+def _nearest_segments_pairwise(pts: FloatArray, a: FloatArray, ab: FloatArray,
+                               ll: FloatArray) -> np.ndarray:
+    """Index (k,) of the segment ``a + t·ab`` nearest to each point (2, k), every pair
+    compared: the first segment whose squared distance is within round-off (1e-12 relative)
+    of the smallest, so that a point nearest to a shared vertex gets the segment before it,
+    as from the R-tree (whose exact distances are equal there)."""
+    dx = pts[0][:, None] - a[0][None, :]  # (k, m)
+    dy = pts[1][:, None] - a[1][None, :]
+    t = np.clip((dx * ab[0] + dy * ab[1]) / ll, 0.0, 1.0)
+    rx = dx - t * ab[0]
+    ry = dy - t * ab[1]
+    d2 = rx * rx + ry * ry
+    near = d2 <= np.min(d2, axis=1, keepdims=True) * (1.0 + 1e-12)
+    return np.asarray(np.argmax(near, axis=1), dtype=np.int64)
+
+
+def _nearest_segments_rtree(pts: FloatArray, polyline: FloatArray) -> np.ndarray:
+    """Index (k,) of the segment nearest to each point (2, k): shapely's R-tree
+    ``query_nearest`` (of equally near segments the first)."""
+    k = pts.shape[1]
+    tree = shapely.STRtree(_segments(polyline[:, :-1], polyline[:, 1:]))
     src, seg = tree.query_nearest(shapely.points(pts.T), all_matches=True)
     order = np.lexsort((seg, src))
     src, seg = src[order], seg[order]
@@ -104,11 +146,7 @@ def closest_points(points: FloatArray, polyline: FloatArray,
     first[1:] = src[1:] != src[:-1]
     j = np.empty(k, dtype=np.int64)
     j[src[first]] = seg[first]
-    aj, abj = a[:, j], ab[:, j]
-    ll = np.maximum(np.sum(abj * abj, axis=0), 1e-300)
-    t = np.clip(np.sum((pts - aj) * abj, axis=0) / ll, 0.0, 1.0)
-    q = aj + t * abj
-    return q, np.hypot(*(pts - q)), j, t
+    return j
 
 
 def signed_distances(points: FloatArray, polyline: FloatArray, side: float = 1.0

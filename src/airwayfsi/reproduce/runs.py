@@ -356,6 +356,7 @@ def _apnea_run(label: str, case: Case, settings: ReproduceSettings, closing_max_
     progress(f"apnea: {label}")
     passive = clin = closing = None
     notes = ["", "", ""]
+    case.ensure_compliance()  # the searches below take thousands of wall responses
     try:
         passive = case.passive_pcrit()
     except PcritError as err:

@@ -271,7 +271,7 @@ class DeformedInterface:
         best_t = None
         edges = np.arange(k_lo, k_hi + 1)
         if isinstance(self.opposite, FlatWall):
-            for k in edges:
+            for k in edges.tolist():
                 y0, ym, y1 = pts[1, 2 * k:2 * k + 3]
                 a = 2 * y0 - 4 * ym + 2 * y1  # y(t) = y0 + b t + a t²
                 b = -3 * y0 + 4 * ym - y1
@@ -286,10 +286,10 @@ class DeformedInterface:
                     best_t = (int(k), float(t))
         else:
             t_min, h_min = self._edge_minima(pts, edges)
-            for k, t, h in zip(edges, t_min, h_min, strict=True):
+            for kk, tt, h in zip(edges.tolist(), t_min, h_min, strict=True):
                 if h < best[1]:
                     best = (0.0, float(h))
-                    best_t = (int(k), float(t))
+                    best_t = (kk, float(tt))
         if best_t is None:
             return best
         k, t = best_t

@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from airwayfsi.io.inputs import EXAMPLE_PROFILES, _example_profile_text, example_profile
@@ -99,4 +100,16 @@ def test_every_tagged_number_has_a_value() -> None:
 
 @pytest.mark.parametrize("kind", sorted(EXAMPLE_PROFILES))
 def test_shipped_example_profiles_match_their_generator(kind: str) -> None:
-    assert example_profile(kind) == _example_profile_text(kind)
+    """The same header and rows, each value to 1e-14 relative (the generator's ``exp``
+    differs in the last digit between NumPy builds)."""
+    def split(text: str) -> tuple[list[str], np.ndarray]:
+        lines = text.splitlines()
+        head = [ln for ln in lines if ln.startswith("#") or ln[:1].isalpha()]
+        rows = [[float(v) for v in ln.split(",")] for ln in lines if ln not in head]
+        return head, np.array(rows)
+
+    head, rows = split(example_profile(kind))
+    head_gen, rows_gen = split(_example_profile_text(kind))
+    assert head == head_gen
+    assert rows.shape == rows_gen.shape and rows.shape[0] == 301
+    np.testing.assert_allclose(rows, rows_gen, rtol=1e-14, atol=0)

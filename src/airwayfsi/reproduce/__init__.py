@@ -95,7 +95,8 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
             runs[label] = run_case(label, config_from_dict(data), settings, say)
         except AirwayFSIError as err:  # reported in the report, not hidden
             skipped.append(f"{label}: failed ({type(err).__name__}: {err})")
-    sens = sensitivity(cfg_b, settings, say)
+    base_run = runs.get("in-vitro, Bernoulli")
+    sens = sensitivity(cfg_b, settings, say, built=base_run.case if base_run else None)
     solids: list[SolidModelComparison] = []
     if settings.large_deformation:
         try:

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cases import Case, build_case, coupling_settings
+from ..cases import Case, build_case, coupling_settings, reusable_keys
 from ..config import Config, config_from_dict
 from ..coupling import (
     ClinicalPcrit,
@@ -130,8 +130,14 @@ def run_case(name: str, cfg: Config, settings: ReproduceSettings,
 
 
 def sensitivity(base: Config, settings: ReproduceSettings,
-                 progress: Callable[[str], None]) -> list[dict[str, Any]]:
+                 progress: Callable[[str], None],
+                 built: Case | None = None) -> list[dict[str, Any]]:
+    """Table 1's steady state with E, hc and c varied one at a time. ``built``, a case built
+    for ``base``, is reused (:meth:`~airwayfsi.cases.Case.reconfigured`: the same mesh and
+    solid, the compliance scaled for another E) where the varied key allows it; the other
+    values are built anew."""
     rows: list[dict[str, Any]] = []
+    reusable = reusable_keys(base) if built is not None else frozenset()
     data = base.model_dump()
     panels: list[tuple[str, str, str, tuple[float, ...]]] = [
         ("youngs_modulus_Pa", "material", "youngs_modulus_Pa", settings.youngs_moduli_Pa),
@@ -147,7 +153,9 @@ def sensitivity(base: Config, settings: ReproduceSettings,
             cfg = config_from_dict(d)
             row: dict[str, Any] = {"parameter": label, "value": v}
             try:
-                sol = build_case(cfg).solve()
+                case = (built.reconfigured(cfg) if built is not None
+                        and f"{section}.{key}" in reusable else build_case(cfg))
+                sol = case.solve()
                 row.update(outcome="converged",
                            constriction_height_m=sol.constriction_height_m,
                            constriction_height_ratio=sol.constriction_height_m

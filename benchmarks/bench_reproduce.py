@@ -1,0 +1,73 @@
+"""`airwayfsi reproduce` as on a fresh clone, stage by stage: wall and CPU time of each stage.
+
+Run:  .venv/bin/python benchmarks/bench_reproduce.py [--repeats 1] [--blas-threads N]
+
+Each repeat runs the whole default reproduction in a fresh Python process with empty operator
+and numba caches (new ``AIRWAYFSI_CACHE_DIR`` and ``NUMBA_CACHE_DIR``), the state of a fresh
+clone after installation, and prints the wall and CPU time (s) of every stage (the time from
+one progress message of :func:`airwayfsi.reproduce.reproduce` to the next, the import first,
+the report last), their medians over the repeats, and the load average before and after.
+``--blas-threads`` sets ``OPENBLAS_NUM_THREADS`` in the child (default: unset, the
+environment's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+CHILD = r"""
+import json, sys, time
+t0 = time.perf_counter(); c0 = time.process_time()
+rows = []  # (stage, wall, CPU): a stage lasts from its progress message to the next
+last = [t0, c0, "import"]
+def progress(msg):
+    t, c = time.perf_counter(), time.process_time()
+    rows.append((last[2], t - last[0], c - last[1]))
+    last[:] = [t, c, msg]
+from airwayfsi.reproduce import reproduce
+reproduce(sys.argv[1], progress=progress, force=True)
+progress("end")  # closes the last stage, the report
+json.dump(rows, sys.stdout)
+"""
+
+
+def run_once(blas_threads: int | None) -> list[tuple[str, float, float]]:
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, AIRWAYFSI_CACHE_DIR=str(Path(tmp) / "operators"),
+                   NUMBA_CACHE_DIR=str(Path(tmp) / "numba"))
+        if blas_threads is not None:
+            env["OPENBLAS_NUM_THREADS"] = str(blas_threads)
+        out = subprocess.run([sys.executable, "-c", CHILD, str(Path(tmp) / "out")], env=env,
+                             check=True, capture_output=True, text=True).stdout
+    return [(str(a), float(b), float(c)) for a, b, c in json.loads(out.splitlines()[-1])]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--blas-threads", type=int, default=None)
+    args = ap.parse_args()
+    load0 = os.getloadavg()[0]
+    runs = [run_once(args.blas_threads) for _ in range(max(1, args.repeats))]
+    load1 = os.getloadavg()[0]
+    print(f"load average {load0:.1f} before, {load1:.1f} after; {len(runs)} run(s), "
+          f"OPENBLAS_NUM_THREADS={args.blas_threads or os.environ.get('OPENBLAS_NUM_THREADS')}")
+    print("\n| stage | wall (s) | CPU (s) |\n|---|---|---|")
+    for i, (name, _, _) in enumerate(runs[0]):
+        wall = statistics.median(r[i][1] for r in runs)
+        cpu = statistics.median(r[i][2] for r in runs)
+        print(f"| {name} | {wall:.2f} | {cpu:.2f} |")
+    wall = statistics.median(sum(x[1] for x in r) for r in runs)
+    cpu = statistics.median(sum(x[2] for x in r) for r in runs)
+    print(f"| total | {wall:.2f} | {cpu:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

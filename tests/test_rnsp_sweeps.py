@@ -9,6 +9,8 @@ backends, and through the in-vitro bubble that a single FLARE march cannot cross
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from numpy.typing import NDArray
@@ -192,14 +194,80 @@ def test_model_with_sweeps_takes_central_differences() -> None:
         RNSP(sweep_tol=0.0)
 
 
+def extended_invitro_stations(length_m: float = 0.1) -> tuple[FloatArray, FloatArray]:
+    """RNS/P stations and gaps of the rigid in-vitro channel (coarse test mesh,
+    ``RNSP().march_grid``: from h = 5 hc at x = −9.52 mm to the last table station, 11.63 mm)
+    followed by a straight continuation at the outlet gap, ``length_m`` long, in steps of 4×
+    the last march step (0.90 mm). As ``benchmarks/bench_rnsp_recovery.py``'s
+    ``extended_stations``."""
+    grid = RNSP().march_grid(invitro_channel())
+    n = int(np.ceil(length_m / (4.0 * (grid.x_m[-1] - grid.x_m[-2]))))
+    x_ext = grid.x_m[-1] + np.linspace(0.0, length_m, n + 1)[1:]
+    return (np.concatenate([grid.x_m, x_ext]),
+            np.concatenate([grid.h_m, np.full(n, grid.h_m[-1])]))
+
+
+@pytest.fixture(scope="module")
+def extended_recovery() -> RNSPResult:
+    """Swept RNS/P on the extended in-vitro channel at Re = 100 (Q = 3.75e-5 m³/s)."""
+    x, h = extended_invitro_stations()
+    return solve_rnsp(x, 0.0, h, 3.75e-5, width_m=invitro_channel().width_m, inlet="flat",
+                      n_eta=100, eta_clustering=0.0, newton_tol=1e-8, reversed_flow="sweeps")
+
+
+#: Steady Navier–Stokes at Re = q/ν = 100 (Q = 3.75e-5 m³/s; the largest Re where steady NS
+#: converges on the in-vitro channel, its continuation failing at Re = 112.5) on the stations
+#: of ``extended_invitro_stations`` (and the table's upstream of them): ``solve_navier_stokes``
+#: defaults (mesh 0.1 hc, 16 cells across, Poiseuille inlet 5 h0 upstream of the table's
+#: first station, x = −11.63 mm) with PCHIP walls; here the walls ∓h/2, the symmetric channel
+#: of the in-vitro gap: the problem RNS/P solves whichever wall is curved (its equations
+#: depend on the gap only, Prandtl's transposition). Mean wall pressure (Pa) relative to the
+#: RNS/P start (x = −9.52 mm) at ``NS_X_MM`` and at the last station (111.63 mm); separation
+#: and reattachment on the upper wall (mm from the throat; the lower wall's agree to 0.01 mm).
+#: Recomputed by ``benchmarks/bench_rnsp_recovery.py --ns`` (77 s for this channel).
+NS_X_MM = [-6.0, -4.0, -2.0, 0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 20.0, 40.0, 60.0, 80.0,
+           100.0]
+NS_SYMMETRIC_RE100: dict[str, Any] = {
+    "p_Pa": [-0.2251, -0.6322, -1.4621, -2.4072, -2.6319, -2.6478, -2.5446, -2.4161, -2.2408,
+             -2.1755, -2.1564, -2.1376, -2.0389, -2.0025, -2.0041, -2.0118],
+    "p_end_Pa": -2.0168,
+    "separation_mm": 5.0986,
+    "reattachment_mm": 52.6453,
+}
+
+
+def pressure_error(r: RNSPResult, ns: dict[str, Any]) -> float:
+    """Largest |p_RNSP − p_NS| at ``NS_X_MM`` and the last station over NS's pressure drop."""
+    x_ref = np.append(np.array(NS_X_MM) * 1e-3, r.x_m[-1])
+    p_ref = np.append(ns["p_Pa"], ns["p_end_Pa"])
+    return float(np.max(np.abs(np.interp(x_ref, r.x_m, r.pressure_Pa) - p_ref)) / -p_ref[-1])
+
+
+def test_recovery_against_navier_stokes_on_the_symmetric_channel(
+        extended_recovery: RNSPResult) -> None:
+    """Swept RNS/P against NS on the symmetric channel of the in-vitro gap, extended so that
+    the bubble closes (Re = 100): wall pressure within 2 % of the drop from the RNS/P start
+    (measured 1.0 %); separation within 2 % of its distance from the throat (measured +0.55 %,
+    5.127 against 5.098 mm) and the bubble length within 2 % (measured +0.5 %, 47.75 against
+    47.55 mm; reattachment 52.88 against 52.65 mm)."""
+    r = extended_recovery
+    ns = NS_SYMMETRIC_RE100
+    assert r.sweeps > 10
+    assert pressure_error(r, ns) < 0.02
+    assert r.separation_x_m is not None and r.reattachment_x_m is not None
+    assert r.separation_x_m * 1e3 / ns["separation_mm"] == pytest.approx(1.0, abs=0.02)
+    bubble = (r.reattachment_x_m - r.separation_x_m) * 1e3
+    assert bubble / (ns["reattachment_mm"] - ns["separation_mm"]) == pytest.approx(1.0, abs=0.02)
+
+
 #: Steady Navier–Stokes on the rigid in-vitro channel (the coarse test mesh's wall stations,
 #: |x| ≤ 0.95 R; ``solve_navier_stokes`` defaults: mesh 0.1 hc, 16 cells across, Poiseuille
 #: inlet 5 h upstream) at Re = q/ν = 100 (Q = 3.75e-5 m³/s, Δp = 2.27 Pa): the largest Re
 #: reached here — the continuation to Re = 200 fails at Re = 112.5. Mean wall pressure (Pa)
 #: relative to the RNS/P domain start (x = −9.52 mm, h = 5 hc) at ``x_mm`` and at the last
 #: station; separation on the cylinder wall (mm); the cylinder wall's shear stays negative
-#: to the last station (the bubble leaves the channel). Recomputed by
-#: ``benchmarks/bench_rnsp_recovery.py --ns`` (6 min).
+#: to the last station (the bubble leaves the channel). Computed by
+#: ``benchmarks/bench_rnsp_recovery.py --ns`` as of commit edec59d (6 min).
 NS_INVITRO_RE100 = {
     "x_mm": [-6.0, -4.0, -2.0, 0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0],
     "p_Pa": [-0.2363, -0.6484, -1.475, -2.4123, -2.6372, -2.6565, -2.5584, -2.4398, -2.3019,

@@ -4,7 +4,9 @@
 basis-function pairs at once (performance only). Each of them must be the scikit-fem form the
 module states (``_stress_form``, ``_tangent_form``, ``_coupling_form``, ``_constraint_form``)
 to the order of the floating-point sums, on a straight and on a curved (isoparametric) mesh,
-and a whole solve with them the solve through the forms to 1e-10.
+and a whole solve with them the solve through the forms to 1e-10. The same for the follower
+pressure's facet integrals (:class:`~airwayfsi.solid._cell_assembly.FacetAssembly`:
+``_pressure_form`` with ``t = cof(F) N`` and ``_follower_derivative_form``).
 
 Mutations tried: the displacement gradient transposed (``H_Ji`` for ``H_iJ``), the tangent's
 quadrature weights dropped, the coupling's sign flipped: each fails the tests below.
@@ -26,6 +28,8 @@ from airwayfsi.solid.hyperelastic import (
     _constitutive,
     _constraint_form,
     _coupling_form,
+    _follower_derivative_form,
+    _pressure_form,
     _stress_form,
     _tangent_form,
 )
@@ -84,6 +88,29 @@ def test_cell_integrals_are_the_forms(curved: bool, model: str) -> None:
     assert rel(B_forms, cells.coupling_matrix(c.G)) < 1e-12
     g_forms = _constraint_form.assemble(solid.basis_p, g=c.g)
     assert rel(g_forms, -cells.p_vector(c.g)) < 1e-12
+
+
+@pytest.mark.parametrize("curved", [False, True])
+@pytest.mark.parametrize("split", [False, True])
+def test_follower_integrals_are_the_forms(curved: bool, split: bool) -> None:
+    material = HyperelasticMaterial("neo-hookean", 1e4, 0.45)
+    solid = HyperelasticSolid(block(4, curved), material, ["left"])
+    fb = solid._split_facet_basis("top") if split else solid._facet_basis("top")
+    cells = solid._facet_cells(fb)
+    u, _ = random_state(solid, 0.005, 2)
+    x = np.asarray(fb.global_coordinates())
+    p = 300.0 + 200.0 * np.sin(3.0 * x[0]) * (1.0 + x[1])
+    F = np.eye(2)[:, :, None, None] + np.asarray(fb.interpolate(u).grad)
+    cof = np.array([[F[1, 1], -F[1, 0]], [-F[0, 1], F[0, 0]]])
+    t = np.einsum("ij...,j...->i...", cof, np.asarray(fb.normals))
+    assert rel(_pressure_form.assemble(fb, p=p, t=t), cells.load(p, u)) < 1e-12
+    D_forms = sp.csr_matrix(_follower_derivative_form.assemble(fb, p=p))
+    D = cells.derivative(p)
+    assert rel(D_forms, D) < 1e-12
+    D_forms.sort_indices()
+    D.sort_indices()
+    assert np.array_equal(D_forms.indptr, D.indptr) and np.array_equal(D_forms.indices,
+                                                                         D.indices)
 
 
 class _Forms:

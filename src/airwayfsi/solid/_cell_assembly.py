@@ -121,3 +121,56 @@ class CellAssembly:
         """``∫ ψ_q f dX`` for ``f (nel, nqp)``, shape ``(N_p,)``."""
         local = np.einsum("aeq,eq->ae", self._phi_p_dx, f)
         return np.bincount(self.dofs_p.ravel(), local.ravel(), minlength=self.n_p)
+
+
+class FacetAssembly:
+    """The follower-pressure integrals on the facets of a vector ``FacetBasis``, all
+    basis functions at once (scikit-fem evaluates its forms one basis function, or one pair,
+    at a time: 12 and 144 calls for the vector P2 element):
+
+    * the follower load :math:`f_a = -\\int p\\,(\\mathrm{cof}\\,F\\,N)\\cdot\\phi_a\\,dA`,
+      shape ``(N_u,)``, with ``F = I + ∇u`` on the facets;
+    * its derivative :math:`D_{ab} = -\\int p\\,(\\mathrm{cof}\\,\\nabla\\phi_b\\,N)\\cdot
+      \\phi_a\\,dA` (linear in ``p``, independent of ``u`` in 2D), CSR ``(N_u, N_u)``, from
+      the same triplets as scikit-fem's (rows test, columns trial).
+    """
+
+    def __init__(self, basis: Any) -> None:
+        nb = int(basis.Nbfun)
+        value = np.array([np.asarray(basis.basis[a][0].value) for a in range(nb)])
+        grad = np.array([np.asarray(basis.basis[a][0].grad) for a in range(nb)])
+        nf, nq = value.shape[2], value.shape[3]
+        self.nf, self.nq, self.nb = nf, nq, nb
+        self.n_u = int(basis.N)
+        self.dofs = np.asarray(basis.element_dofs)  # (nb, nf)
+        dx = np.asarray(basis.dx)  # (nf, nq)
+        n = np.asarray(basis.normals)  # (2, nf, nq)
+        # (nf, nq, nb, 2, 2) gradients and (nf, nq, nb, 2) values of the basis functions
+        self.grad = np.ascontiguousarray(grad.transpose(3, 4, 0, 1, 2))
+        self._phi_dx = np.ascontiguousarray(value.transpose(2, 3, 0, 1)) * dx[:, :, None, None]
+        self._n = np.ascontiguousarray(n.transpose(1, 2, 0))  # (nf, nq, 2)
+        # cof(∇φ_b) N, shape (nf, nq, nb, 2)
+        g = self.grad
+        nx, ny = self._n[:, :, None, 0], self._n[:, :, None, 1]
+        cof_n = np.stack([g[..., 1, 1] * nx - g[..., 1, 0] * ny,
+                          -g[..., 0, 1] * nx + g[..., 0, 0] * ny], axis=-1)
+        # (nf, nq, test a, trial b): φ_a · (cof ∇φ_b N) dA
+        self._m = np.einsum("eqai,eqbi->eqab", self._phi_dx, cof_n)
+        self._pattern = _Pattern(np.broadcast_to(self.dofs[None, :, :], (nb, nb, nf)).ravel(),
+                                 np.broadcast_to(self.dofs[:, None, :], (nb, nb, nf)).ravel(),
+                                 (self.n_u, self.n_u))
+
+    def load(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``−∫ p (cof F N)·φ_a dA`` for ``p (nf, nq)`` (Pa), shape ``(N_u,)``."""
+        ue = np.asarray(u)[self.dofs].T  # (nf, nb)
+        H = np.einsum("eqaij,ea->eqij", self.grad, ue)  # (nf, nq, 2, 2)
+        nx, ny = self._n[..., 0], self._n[..., 1]
+        t = np.stack([(1.0 + H[..., 1, 1]) * nx - H[..., 1, 0] * ny,
+                      -H[..., 0, 1] * nx + (1.0 + H[..., 0, 0]) * ny], axis=-1)  # (nf, nq, 2)
+        local = -np.einsum("eqai,eqi->ae", self._phi_dx, t * p[..., None])
+        return np.bincount(self.dofs.ravel(), local.ravel(), minlength=self.n_u)
+
+    def derivative(self, p: np.ndarray) -> sp.csr_matrix:
+        """``−∫ p (cof ∇φ_b N)·φ_a dA`` for ``p (nf, nq)`` (Pa), CSR ``(N_u, N_u)``."""
+        local = -np.einsum("eq,eqab->bae", p, self._m)  # (trial, test, facet)
+        return self._pattern.matrix(local.ravel())

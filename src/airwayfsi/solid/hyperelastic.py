@@ -122,7 +122,7 @@ from scipy.sparse.linalg import LinearOperator, SuperLU, eigsh, splu
 from skfem.helpers import ddot, dot, grad
 
 from ..errors import InputError, InvertedElementError, LoadStepError, SolveError
-from ._cell_assembly import CellAssembly
+from ._cell_assembly import CellAssembly, FacetAssembly
 from .base import PressureFunction, Solid, SolidState
 from .linear import (
     FACET_INTORDER,
@@ -866,6 +866,7 @@ class _Follower:
 
     basis: skfem.FacetBasis
     p: np.ndarray
+    cells: FacetAssembly
 
 
 @dataclass(eq=False)
@@ -874,6 +875,7 @@ class _LoadGroup:
 
     constant: np.ndarray
     followers: list[_Follower]
+    derivative: sp.csr_matrix | None = None
 
 
 @dataclass(eq=False)
@@ -1030,6 +1032,7 @@ class HyperelasticSolid:
         self._free_u = self._free[self._free < self.ndofs_u]
         self._free_p = self._free[self._free >= self.ndofs_u]
         self._facet_bases: dict[str, skfem.FacetBasis] = {}
+        self._facet_assemblies: dict[int, tuple[skfem.FacetBasis, FacetAssembly]] = {}
         self._projection: tuple[skfem.CellBasis, SuperLU] | None = None
         self._scalar_of_xdof = np.full(self.ndofs_u, -1, dtype=np.int64)
         scalar = self.basis_u.with_element(skfem.ElementTriP2())
@@ -1276,24 +1279,34 @@ class HyperelasticSolid:
                   else self._facet_basis(load.boundary))
             p = self._pressure_at(load, fb)
             if load.follower:
-                followers.append(_Follower(fb, p))
+                followers.append(_Follower(fb, p, self._facet_cells(fb)))
             else:
                 constant[: self.ndofs_u] += _pressure_form.assemble(fb, p=p, t=fb.normals)
         constant[self.dirichlet_dofs] = 0.0
         return _LoadGroup(constant, followers)
 
+    def _facet_cells(self, fb: skfem.FacetBasis) -> FacetAssembly:
+        """The vectorised follower integrals of a facet basis (built once per basis)."""
+        key = id(fb)
+        if key not in self._facet_assemblies:
+            self._facet_assemblies[key] = (fb, FacetAssembly(fb))
+        return self._facet_assemblies[key][1]
+
     def _follower_loads(self, group: _LoadGroup, u: np.ndarray) -> np.ndarray:
+        """The group's loads at ``u``: its constant part plus its follower pressures'
+        ``∫ −p cof(F) N · v dA`` (``_pressure_form``, vectorised)."""
         out = group.constant.copy()
         for fol in group.followers:
-            F = _expand(_EYE, fol.p.shape) + np.asarray(fol.basis.interpolate(u).grad)
-            t = np.einsum("ij...,j...->i...", cofactor(F), np.asarray(fol.basis.normals))
-            out[: self.ndofs_u] += _pressure_form.assemble(fol.basis, p=fol.p, t=t)
+            out[: self.ndofs_u] += fol.cells.load(fol.p, u[: self.ndofs_u])
         return out
 
     def _follower_derivative(self, group: _LoadGroup) -> sp.csr_matrix | None:
-        mats = [_follower_derivative_form.assemble(fol.basis, p=fol.p)
-                for fol in group.followers]
-        return sp.csr_matrix(sum(mats[1:], mats[0])) if mats else None
+        """``d f / d u`` of the group's follower pressures (``_follower_derivative_form``,
+        vectorised; it depends on the pressures only, and is kept on the group)."""
+        if group.derivative is None and group.followers:
+            mats = [fol.cells.derivative(fol.p) for fol in group.followers]
+            group.derivative = sp.csr_matrix(sum(mats[1:], mats[0]))
+        return group.derivative
 
     # ------------------------------------------------------------------ residual and tangent
 
@@ -1343,8 +1356,8 @@ class HyperelasticSolid:
         assert c.A is not None
         K_uu = self._cells.tangent_matrix(c.A)  # _tangent_form
         for coef, group in ((t, new), (1.0 - t, old)):
-            D = self._follower_derivative(group)
-            if D is not None and coef != 0.0:
+            D = self._follower_derivative(group) if coef != 0.0 else None
+            if D is not None:
                 K_uu = K_uu - coef * D
         if self.basis_p is None:
             return K_uu

@@ -48,6 +48,14 @@ def test_pcrit_moves_as_a_clinician_expects() -> None:
     # the exact scaling of a linear wall
     doubled = af.build_case(config_from_dict({**BASE, "material": {"youngs_modulus_Pa": 2 * e}}))
     assert doubled.pcrit(-1200.0).pressure_Pa == pytest.approx(2 * base.pcrit_Pa, rel=1e-6)
+    # a built case reused for E and c (``Case.reconfigured``) gives the rebuilt cases' Pcrit
+    built = af.build_case(cfg)
+    known = built.pcrit()
+    again, reused = pcrit_sensitivity(cfg, base=known, built=built)
+    assert again.pcrit_Pa == known.pressure_Pa == pytest.approx(base.pcrit_Pa, rel=1e-9)
+    for r, rebuilt in zip(reused, rows, strict=True):
+        assert r.label == rebuilt.label
+        assert r.pcrit_Pa == pytest.approx(rebuilt.pcrit_Pa, rel=1e-6), r.label
 
 
 def test_the_command_line_writes_the_sensitivity(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ import pytest
 import airwayfsi as af
 from airwayfsi.cases import reusable_keys
 from airwayfsi.config import config_from_dict, with_overrides
+from airwayfsi.errors import ConfigError
 from airwayfsi.studies import StudyResult, parameter_study
 from airwayfsi.studies import grid as grid_module
 
@@ -64,9 +65,22 @@ def test_what_needs_a_rebuild_is_refused_and_never_reused() -> None:
     assert not reusable_keys(with_overrides(BASE, {"wall.geometry": "linearised",
                                                    "fluid.model": "rnsp",
                                                    "fluid.apply_wall_shear": True}))
-    palate = reusable_keys(config_from_dict({"case": "palate"}))
-    assert "fluid.pressure_drop_Pa" in palate and "material.youngs_modulus_Pa" not in palate
-    assert "fluid.separation_coefficient" not in palate  # the palate's builder checks c·hc
+    palate_cfg = config_from_dict({"case": "palate", "wall": {"geometry": "linearised"}})
+    palate = reusable_keys(palate_cfg)
+    assert {"fluid.pressure_drop_Pa", "material.youngs_modulus_Pa",
+            "fluid.separation_coefficient"} <= palate
+    assert "fluid.tissue_pressure_Pa" not in palate  # the builder gives it to the wall
+    assert "material.youngs_modulus_Pa" not in reusable_keys(
+        with_overrides(palate_cfg, {"coupling.operator": "direct"}))
+    # a reconfigured c is checked as the builder checks it: the upstream channel wider than
+    # the jet c·hc
+    velum = af.build_case(palate_cfg)
+    h_c = float(np.min(velum.wall.h_rest_m))
+    narrow = with_overrides(palate_cfg, {"palate.inlet_height_m": 1.25 * h_c})
+    velum = af.build_case(narrow)
+    velum.reconfigured(with_overrides(narrow, {"fluid.separation_coefficient": 1.2}))
+    with pytest.raises(ConfigError, match=r"palate\.inlet_height_m .* must exceed c·hc"):
+        velum.reconfigured(with_overrides(narrow, {"fluid.separation_coefficient": 1.3}))
 
 
 def test_points_are_grouped_by_geometry_and_cut_into_batches() -> None:

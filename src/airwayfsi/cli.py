@@ -787,7 +787,8 @@ def pcrit(
 
             t0 = time.perf_counter()
             with console.status("Pcrit sensitivity") as status:
-                sens = pcrit_sensitivity(cfg, lambda m: status.update(f"Pcrit sensitivity: {m}"))
+                sens = pcrit_sensitivity(cfg, lambda m: status.update(f"Pcrit sensitivity: {m}"),
+                                         base=clinical, built=case)
             timing["pcrit_sensitivity"] = time.perf_counter() - t0
         for name, message in failures.items():
             console.print(f"[red]{name} Pcrit not found:[/red] {message}")

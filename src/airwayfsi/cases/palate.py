@@ -41,7 +41,7 @@ import numpy as np
 
 from .._types import FloatArray
 from ..config import Config, SurgeryConfig
-from ..coupling import CoupledSolution, CurvedWall, SweepResult
+from ..coupling import CoupledSolution, CurvedWall, SolidWall, SweepResult
 from ..coupling.exact_wall import ExactFEWall, PolylineWall
 from ..coupling.hyperelastic_wall import HyperelasticWall
 from ..errors import ConfigError, GeometryError, SurgeryError
@@ -241,6 +241,25 @@ class PalateCase(Case):
     #: closest points) for the report.
     first_order: CurvedWall | None = None
 
+    @classmethod
+    def reusable_keys(cls, config: Config) -> frozenset[str]:
+        """For a linear solid: the fluid keys only the fluid model reads (:class:`Case`), the
+        separation coefficient (the builder reads it only to check the upstream channel
+        against the jet, which :meth:`reconfigured` checks again), and Young's modulus with a
+        compliance operator (``coupling.operator`` not ``"direct"``; the surgery's stiffness
+        factors multiply it, so the stiffness stays proportional to it). None for a
+        large-deformation solid, whose wall starts each solve from its last."""
+        keys = set(super().reusable_keys(config))
+        if keys:
+            keys.add("fluid.separation_coefficient")
+            if config.coupling.operator != "direct":
+                keys.add("material.youngs_modulus_Pa")
+        return frozenset(keys)
+
+    def _reconfigure_wall(self, wall: SolidWall, config: Config) -> None:
+        """The builder's check of the upstream channel against the jet, for the new ``c``."""
+        _check_inlet_height(config, float(np.min(self.wall.h_rest_m)))
+
     def thickness(self) -> tuple[FloatArray, FloatArray]:
         """The velum's contour vertices and its local thickness there (m)."""
         contour = self.geometry.contour.points_m
@@ -310,6 +329,18 @@ class PalateCase(Case):
             shapes.append((p.pressure_drop_Pa, u[dx], u[dy]))
         return ExtraFiles(figures={"velum.png": velum_figure(pts, shapes, self.geometry.pharynx_m,
                                                              None)})
+
+
+def _check_inlet_height(config: Config, h_c: float) -> None:
+    """``palate.inlet_height_m`` (when given) must exceed the jet, ``c·hc`` (Bernoulli) or the
+    gap at rest ``h_c`` (m)."""
+    pc = config.palate
+    c = config.fluid.separation_coefficient if config.fluid.model == "bernoulli" else 1.0
+    if pc.inlet_height_m is not None and pc.inlet_height_m <= c * h_c:
+        raise ConfigError(
+            f"palate.inlet_height_m = {pc.inlet_height_m:g} m must exceed "
+            + (f"c·hc = {c:g} × {h_c:.6g} m" if c != 1.0 else f"the gap at rest hc = {h_c:.6g} m")
+            + ": the upstream channel must be wider than the jet it feeds")
 
 
 def build_palate(config: Config, pharynx_m: FloatArray | None = None) -> PalateCase:
@@ -407,13 +438,7 @@ def build_palate(config: Config, pharynx_m: FloatArray | None = None) -> PalateC
                 wall = exact_wall(pharynx)
         if nonlinear is not None:
             solid = nonlinear  # the first-order wall keeps the linear one, for its checks
-    h_c = float(np.min(wall.h_rest_m))
-    c = config.fluid.separation_coefficient if config.fluid.model == "bernoulli" else 1.0
-    if pc.inlet_height_m is not None and pc.inlet_height_m <= c * h_c:
-        raise ConfigError(
-            f"palate.inlet_height_m = {pc.inlet_height_m:g} m must exceed "
-            + (f"c·hc = {c:g} × {h_c:.6g} m" if c != 1.0 else f"the gap at rest hc = {h_c:.6g} m")
-            + ": the upstream channel must be wider than the jet it feeds")
+    _check_inlet_height(config, float(np.min(wall.h_rest_m)))
     t2 = time.perf_counter()
     case = PalateCase(config, geom, mesh, solid, wall, make_fluid(config.fluid),
                       {"mesh": t1 - t0, "assemble": t2 - t1},

@@ -6,7 +6,9 @@ The variations (:func:`variations`): Young's modulus halved and doubled; the con
 height — in vitro ``geometry.gap_m`` × 0.8 and × 1.2, for the palate the pharyngeal wall moved
 away by 1 mm (an advancement, ``[[surgery]]``) since its gap is set by the pharynx; the
 separation coefficient ``c`` ± 0.1 (Bernoulli); the tissue pressure ± 50 Pa. A variation whose
-Pcrit is not found keeps its reason and the others go on.
+Pcrit is not found keeps its reason and the others go on. A variation of a key that the built
+case can change without a rebuild (:func:`~airwayfsi.cases.reusable_keys`: E and c of a linear
+wall) reuses it (:meth:`~airwayfsi.Case.reconfigured`), the others build their own.
 """
 
 from __future__ import annotations
@@ -15,8 +17,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from ..cases import build_case
+from ..cases import Case, build_case, reusable_keys
 from ..config import Config, with_overrides
+from ..coupling import ClinicalPcrit
 from ..errors import AirwayFSIError, PcritError
 
 
@@ -64,24 +67,34 @@ def variations(config: Config) -> list[tuple[str, str, dict[str, Any]]]:
     return out
 
 
-def pcrit_sensitivity(config: Config, progress: Callable[[str], None] | None = None
+def pcrit_sensitivity(config: Config, progress: Callable[[str], None] | None = None,
+                      base: ClinicalPcrit | None = None, built: Case | None = None
                       ) -> tuple[PcritVariation, list[PcritVariation]]:
     """The configured case's clinical Pcrit and that of every :func:`variations` entry.
+
+    ``base``, the configured case's Pcrit when it is known already, is not computed again;
+    ``built``, a case built for ``config``, is reused for the variations that
+    :meth:`~airwayfsi.Case.reconfigured` allows (and for the base case).
 
     Raises :class:`~airwayfsi.errors.PcritError` when the configured case has no Pcrit (the
     variations would have nothing to be compared with).
     """
     say = progress or (lambda _m: None)
-    say("base case")
-    base = build_case(config).pcrit()
+    if base is None:
+        say("base case")
+        base = (built if built is not None else build_case(config)).pcrit()
     fit = base.starling
     reference = PcritVariation("base", "as configured", {}, base.pressure_Pa,
                                None if fit is None else fit.pcrit_Pa)
+    reusable = reusable_keys(config) if built is not None else frozenset()
     rows: list[PcritVariation] = []
     for parameter, label, overrides in variations(config):
         say(label)
         try:
-            result = build_case(with_overrides(config, overrides)).pcrit()
+            varied = with_overrides(config, overrides)
+            case = (built.reconfigured(varied) if built is not None
+                    and set(overrides) <= reusable else build_case(varied))
+            result = case.pcrit()
         except PcritError as err:
             rows.append(PcritVariation(parameter, label, overrides, None, None, str(err)))
             continue

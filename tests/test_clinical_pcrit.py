@@ -314,7 +314,7 @@ def test_large_deformation_palate_pcrit() -> None:
     (by lowering the downstream pressure where it does not converge from rest) and the search
     runs to closure. Measured: the gap closes continuously at P_us = −228.5 Pa, the Starling
     fit over its 10 flow-limited points gives −216.1 Pa (r² 0.997; 57 coupled solves; the
-    linear solid on the same wall closes at −178.6 Pa)."""
+    linear solid on the same wall closes at −176.8 Pa, where its open branch ends)."""
     case = af.build_case(config_from_dict({"case": "palate",
                                            "material": {"model": "neo-hookean"}}))
     result = case.pcrit()

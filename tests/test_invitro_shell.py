@@ -107,7 +107,6 @@ def test_compliance_and_direct_responses_agree() -> None:
     ({"shell": {"thickness_m": 0.0125}}, "thicker than the radius"),
     ({"mesh": {"size_min_m": 1e-4, "size_max_m": 2e-4}}, "mesh.size_max_m .* too coarse"),
     ({"shell": {"pre_pressure_Pa": -4.0}}, "beyond collapse"),
-    ({"material": {"model": "neo-hookean"}}, "material.model = 'linear'"),
     ({"wall": {"geometry": "linearised"}}, "wall.geometry = 'exact'"),
 ])
 def test_bad_shell_input_is_refused(cfg: dict[str, object], match: str) -> None:

@@ -320,7 +320,8 @@ def test_moduli_scan_is_the_solves_from_rest() -> None:
 def test_the_setup_as_built_and_its_effective_modulus(
         quick_run: tuple[Path, dict[str, object]]) -> None:
     """The thin (0.3 mm) shell narrows by 15 % at 5 Pa and has no open state at Table 1; the
-    2 mm one by 5.3 % at 600 Pa; the solid cylinder at the effective modulus (about 77 Pa)
+    2 mm one by 5.3 % at 600 Pa; the thin one of large-deformation latex by 6.3 % at 5 Pa and
+    35 % at 600 Pa; the solid cylinder at the effective modulus (about 77 Pa)
     narrows at 5 Pa as the thin shell does, to the root find's tolerance (the modulus is
     found on the E0 cylinder at a scaled Δp: this checks the scaling too)."""
     out, numbers = quick_run
@@ -328,9 +329,16 @@ def test_the_setup_as_built_and_its_effective_modulus(
     assert isinstance(s, dict)
     thin = next(x for x in s["variants"] if "0.3 mm" in x["label"])
     thick = next(x for x in s["variants"] if "2 mm" in x["label"])
-    assert len(s["variants"]) == 3  # the quick run: no 3D tube
+    large = next(x for x in s["variants"] if "large-deformation" in x["label"])
+    assert len(s["variants"]) == 4  # the quick run: no 3D tube
     assert 0.14 < thin["narrowing"][1] < 0.16 and thin["narrowing"][2] is None
     assert 0.045 < thick["narrowing"][2] < 0.06
+    # the large-deformation thin shell: 6.3 % at 5 Pa, open at Table 1 (35 %)
+    assert 0.05 < large["narrowing"][1] < 0.08 and 0.30 < large["narrowing"][2] < 0.40
+    assert s["large_deformation_match_Pa"] == 5.0
+    # stiffer than the linear shell's effective cylinder, still far softer than the latex
+    assert s["effective_modulus_Pa"] < s["large_deformation_effective_modulus_Pa"] < 8e4
+    assert len(s["large_deformation_pre_pressure"]) == 2
     e_eff = s["effective_modulus_Pa"]
     assert 50.0 < e_eff < 110.0
     case = af.build_case(config_from_dict({"mesh": dict(QUICK.mesh),
@@ -341,6 +349,7 @@ def test_the_setup_as_built_and_its_effective_modulus(
     assert (out / "setup_as_built.png").is_file() and (out / "setup_as_built.csv").is_file()
     md = (out / "report.md").read_text()
     assert "effective modulus E = " in md
+    assert "The solid cylinder matches the large-deformation shell at Δp = 5 Pa" in md
 
 
 @pytest.mark.slow

@@ -566,7 +566,8 @@ PALATE_DEFAULTS: dict[str, dict[str, Any]] = {
 #: Defaults of the in-vitro shell case where they differ from the in-vitro ones: a mesh with
 #: two or more elements across the 0.3 mm wall (three at the constriction), and Newton's
 #: coupling: the thin ring is so compliant that the fixed-point strategies (Aitken, IQN-ILS)
-#: stall on some meshes and loads where Newton converges in 4–8 iterations.
+#: stall on some meshes and loads where Newton converges in 4–8 iterations. With a
+#: large-deformation ``material.model`` (no compliance operator for Newton) IQN-ILS.
 SHELL_DEFAULTS: dict[str, dict[str, Any]] = {
     "mesh": {"size_min_m": 1.0e-4, "size_max_m": 1.5e-4},
     "coupling": {"strategy": "newton"},
@@ -612,7 +613,13 @@ class Config(_Section):
                     "invitro-3d": INVITRO3D_DEFAULTS}
         if isinstance(data, dict) and data.get("case") in defaults:
             data = dict(data)
-            for section, values in defaults[str(data["case"])].items():
+            chosen = defaults[str(data["case"])]
+            material = data.get("material")
+            if (chosen is SHELL_DEFAULTS and isinstance(material, dict)
+                    and material.get("model", "linear") != "linear"):
+                # Newton needs the linear ring's compliance operator
+                chosen = {**chosen, "coupling": {"strategy": "iqn-ils"}}
+            for section, values in chosen.items():
                 given = data.get(section, {})
                 if isinstance(given, dict):
                     data[section] = {**values, **given}
@@ -620,7 +627,7 @@ class Config(_Section):
 
     def _check_shell(self) -> None:
         """The ring: thinner than the radius, resolved by the mesh, not collapsed by its
-        pre-pressure; the linear solid (the area constraint is the linear solid's)."""
+        pre-pressure; no contact with a large-deformation ring."""
         t, r = self.shell.thickness_m, self.geometry.radius_m
         if t >= r:
             raise ValueError(f"shell.thickness_m = {t:g} m must be below geometry.radius_m = "
@@ -642,10 +649,10 @@ class Config(_Section):
         if self.wall.geometry != "exact":
             raise ValueError("case = 'invitro-shell' needs wall.geometry = 'exact' (the "
                              "pre-pressure is a load at rest of the exact-geometry wall)")
-        if m.model != "linear":
-            raise ValueError(f"case = 'invitro-shell' needs material.model = 'linear' (the "
-                             f"water core's area constraint is implemented for the linear "
-                             f"solid), got {m.model!r}")
+        if m.model != "linear" and self.coupling.contact:
+            raise ValueError(f"coupling.contact is not implemented for case = 'invitro-shell' "
+                             f"with material.model = {m.model!r} (contact of a large-"
+                             f"deformation ring around its water core)")
 
     def _check_tube3d(self) -> None:
         """The 3D tube: linear Taylor–Hood, the first-order gap, no wall shear or contact."""

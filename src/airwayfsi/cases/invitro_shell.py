@@ -14,8 +14,12 @@ cylinder of :mod:`.invitro`) → the water core → :class:`~airwayfsi.coupling.
 ExactFEWall` on the wetted nodes with ``|x| ≤ fluid_extent·R`` under the flat upper wall at
 ``H0 = 2R + hc``, the pre-pressure its load at rest on the cavity.
 
-Linear latex only: the water's area constraint is the linear solid's (the configuration
-refuses a large-deformation ``material.model`` for this case).
+With a large-deformation ``material.model`` the latex is that hyperelastic solid
+(:func:`~airwayfsi.cases.base.make_hyperelastic_solid`) and the water holds the area of the
+deformed cavity (:class:`~airwayfsi.solid.hyperelastic_cavity.HyperelasticCavity`, the ring
+first inflated by the pre-pressure and sealed), on a
+:class:`~airwayfsi.coupling.hyperelastic_wall.HyperelasticWall`; the linear ring holds the
+linearised area change.
 """
 
 from __future__ import annotations
@@ -30,9 +34,12 @@ from .._types import FloatArray
 from ..config import Config
 from ..coupling import CoupledSolution
 from ..coupling.exact_wall import ExactFEWall, FlatWall
+from ..coupling.hyperelastic_wall import HyperelasticWall
 from ..geometry import InVitroShellGeometry, mesh_ring, mesh_ring_graded
 from ..solid import ElasticMaterial, FilledCavitySolid, LinearElasticSolid, SolidState
-from .base import Case, check_mesh_budget, make_cache, make_fluid
+from ..solid.hyperelastic import HyperelasticSolid
+from ..solid.hyperelastic_cavity import HyperelasticCavity
+from .base import Case, check_mesh_budget, make_cache, make_fluid, make_hyperelastic_solid
 
 
 @dataclass
@@ -54,10 +61,21 @@ class InVitroShellCase(Case):
         constraint's multiplier), its area at rest (m²), the linearised area change
         ``∮u·n ds`` the constraint holds (m²; zero to round-off apart from the pre-pressure's
         inflation) and the area of the deformed P2 cavity (m², which differs from the
-        linearised one at second order in |u|/R)."""
+        linearised one at second order in |u|/R). A large-deformation ring holds the deformed
+        area itself (to ``area_rtol``) and has no linearised entry."""
         solid = self.solid
-        assert isinstance(solid, FilledCavitySolid)
         p0 = self.config.shell.pre_pressure_Pa
+        cavity = getattr(self.wall, "cavity", None)
+        if isinstance(cavity, HyperelasticCavity):
+            deformed = cavity.area(state.displacement)
+            return {"pressure_Pa": p0 + float(state.cavity_pressure_Pa or 0.0),
+                    "pre_pressure_Pa": p0,
+                    "area_rest_m2": cavity.area_rest_m2,
+                    "area_sealed_m2": cavity.area_sealed_m2,
+                    "deformed_area_m2": deformed,
+                    "deformed_area_change_relative":
+                        (deformed - cavity.area_sealed_m2) / cavity.area_sealed_m2}
+        assert isinstance(solid, FilledCavitySolid)
         a0 = solid.cavity_area()
         sealed = p0 * solid.area_compliance_m2_Pa
         change = solid.area_change(state.displacement)
@@ -95,21 +113,35 @@ def build_invitro_shell(config: Config) -> InVitroShellCase:
         mesh = mesh_ring(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m,
                          m.corner_size_m, m.corner_grading)
     t1 = time.perf_counter()
-    material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
-    base = LinearElasticSolid(mesh, material, clamped=["clamped"],
-                              element=config.material.element, lazy=True)
-    solid = FilledCavitySolid(base, "cavity")
-    t2 = time.perf_counter()
     xf = m.fluid_extent * geometry.radius_m
-    operator: Literal["auto", "direct"] = (
-        "direct" if config.coupling.operator == "direct" else "auto")
     p0 = config.shell.pre_pressure_Pa
-    wall = ExactFEWall(solid, "wetted", (-geometry.radius_m, geometry.radius_m),
-                       FlatWall(geometry.channel_height_m), geometry.width_m,
-                       geometry.channel_height_m, (-xf, xf), reference_pressure_Pa=p0,
-                       reference_boundaries=["cavity"] if p0 != 0.0 else [], operator=operator)
+    solid: FilledCavitySolid | HyperelasticSolid
+    wall: ExactFEWall | HyperelasticWall
+    if config.material.model != "linear":
+        solid = make_hyperelastic_solid(config, mesh, ["clamped"])
+        cavity = HyperelasticCavity(solid, "cavity", p0, load_steps=config.material.load_steps)
+        t2 = time.perf_counter()
+        wall = HyperelasticWall(solid, "wetted", (-geometry.radius_m, geometry.radius_m),
+                                FlatWall(geometry.channel_height_m), geometry.width_m,
+                                geometry.channel_height_m, (-xf, xf),
+                                load_steps=config.material.load_steps, cavity=cavity)
+    else:
+        material = ElasticMaterial(config.material.youngs_modulus_Pa,
+                                   config.material.poisson_ratio)
+        base = LinearElasticSolid(mesh, material, clamped=["clamped"],
+                                  element=config.material.element, lazy=True)
+        solid = FilledCavitySolid(base, "cavity")
+        t2 = time.perf_counter()
+        operator: Literal["auto", "direct"] = (
+            "direct" if config.coupling.operator == "direct" else "auto")
+        wall = ExactFEWall(solid, "wetted", (-geometry.radius_m, geometry.radius_m),
+                           FlatWall(geometry.channel_height_m), geometry.width_m,
+                           geometry.channel_height_m, (-xf, xf), reference_pressure_Pa=p0,
+                           reference_boundaries=["cavity"] if p0 != 0.0 else [],
+                           operator=operator)
     case = InVitroShellCase(config, geometry, mesh, solid, wall, make_fluid(config.fluid),
                             {"mesh": t1 - t0, "assemble": t2 - t1},
-                            cache=make_cache(config.coupling))
+                            cache=make_cache(config.coupling) if wall.supports_compliance
+                            else None)
     case.prepare()
     return case

@@ -39,6 +39,7 @@ from ..fluid.base import FluidModel, FluidSolution
 from ..geometry.polygon import closest_points
 from ..solid import SolidState
 from ..solid.hyperelastic import HyperelasticResult, HyperelasticSolid, NewtonSettings, PressureLoad
+from ..solid.hyperelastic_cavity import HyperelasticCavity
 from ..solid.hyperelastic_contact import ObstacleContact, solve_with_obstacle
 from .exact_wall import _DPHI, _PHI, _Q_W, DeformedInterface, OppositeWall, PolylineWall
 
@@ -62,6 +63,11 @@ class HyperelasticWall(DeformedInterface):
         Faces loaded by ``p_ref``.
     load_steps : int
         Load steps of the first solve (from rest); later solves start from the last state.
+    cavity : HyperelasticCavity, optional
+        An incompressible fluid in a cavity of the solid (the in-vitro tongue's water core):
+        each equilibrium holds the deformed cavity's area, the fluid's pressure found with it
+        (:class:`~airwayfsi.solid.hyperelastic_cavity.HyperelasticCavity`); the first solve
+        starts from its sealed state. Not with contact.
     newton : NewtonSettings, optional
         The solid's Newton settings (default: the solid's, reusing the last factorised
         tangent across solves, :attr:`~airwayfsi.solid.hyperelastic.NewtonSettings.
@@ -90,6 +96,7 @@ class HyperelasticWall(DeformedInterface):
         reference_boundaries: Sequence[str] = (),
         load_steps: int = 1,
         newton: NewtonSettings | None = None,
+        cavity: HyperelasticCavity | None = None,
     ) -> None:
         if load_steps < 1:
             raise ValueError(f"load_steps must be ≥ 1, got {load_steps}")
@@ -101,6 +108,9 @@ class HyperelasticWall(DeformedInterface):
         self.load_steps = int(load_steps)
         self.newton = (replace(solid.newton, reuse_tangent=True, chord_contraction=0.7,
                                max_chord=30) if newton is None else newton)
+        if cavity is not None and cavity.solid is not solid:
+            raise ValueError("the cavity must be of the wall's solid")
+        self.cavity = cavity
         self.solves = 0
         self.newton_iterations: list[int] = []
         self._last: HyperelasticResult | None = None
@@ -166,8 +176,12 @@ class HyperelasticWall(DeformedInterface):
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
         steps = self.load_steps if self._last is None else 1
-        result = self.solid.solve(pressures=self._loads(pressure_Pa), initial=self._last,
-                                  n_steps=steps, newton=self.newton)
+        if self.cavity is not None:
+            result = self.cavity.solve(self._loads(pressure_Pa), initial=self._last,
+                                       n_steps=steps, newton=self.newton)
+        else:
+            result = self.solid.solve(pressures=self._loads(pressure_Pa), initial=self._last,
+                                      n_steps=steps, newton=self.newton)
         self.solves += 1
         self.newton_iterations.append(int(sum(result.iterations)))
         self._last = result
@@ -229,6 +243,9 @@ class HyperelasticWall(DeformedInterface):
         kept off the opposite wall (frictionless contact, module docstring), from the last
         one and its contact forces; its gap tolerance is :data:`CONTACT_GAP_TOLERANCE` of the
         smallest rest gap."""
+        if self.cavity is not None:
+            raise SolidSolveError("contact of a hyperelastic wall with a fluid-filled cavity "
+                                  "is not implemented")
         key = np.asarray(pressure_Pa, dtype=float).tobytes()
         if self._contact_memo is not None and self._contact_memo[0] == key:
             return self._contact_memo[1]

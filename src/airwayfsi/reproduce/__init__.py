@@ -115,7 +115,8 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
         try:
             setup = setup_as_built(runs["in-vitro, Bernoulli"].case,
                                    settings.setup_pressure_drops_Pa,
-                                   include_3d=settings.setup_3d, progress=say)
+                                   include_3d=settings.setup_3d, progress=say,
+                                   include_large=settings.large_deformation)
         except AirwayFSIError as err:
             skipped.append(f"the in-vitro setup as built: failed ({type(err).__name__}: {err})")
     recovery_rows: list[RecoveryRow] = []

@@ -254,6 +254,10 @@ def setup_numbers(setup: SetupAsBuilt | None) -> dict[str, Any]:
             "thin_shell_no_open_state_from_Pa": setup.thin_closing_Pa,
             "pre_pressure": [[p, None if not np.isfinite(n) else n]
                              for p, n in setup.pre_pressure],
+            "large_deformation_pre_pressure": [[p, None if not np.isfinite(n) else n]
+                                               for p, n in setup.large_pre_pressure],
+            "large_deformation_match_Pa": setup.large_match_Pa,
+            "large_deformation_effective_modulus_Pa": setup.large_effective_modulus_Pa,
             "variants": [{"label": v.label, "pressure_drops_Pa": v.pressure_drops_Pa.tolist(),
                           "narrowing": [None if not np.isfinite(n) else float(n)
                                         for n in v.narrowing],
@@ -274,7 +278,9 @@ def setup_section(setup: SetupAsBuilt | None, table1_Pa: float) -> list[str]:
              "The paper's tongue is a latex tube filled with water, modelled there as a 2D "
              "plane-strain solid cylinder. Here it is also modelled as it is built: a latex ring "
              "around an incompressible water core (the core's area conserved, its pressure the "
-             "constraint's multiplier; the 0.3 mm thickness is an unsourced assumption) and the "
+             "constraint's multiplier; the 0.3 mm thickness is an unsourced assumption; "
+             "linear latex, and, where the table says so, large-deformation latex whose water "
+             "holds the deformed area) and the "
              "solid cylinder as a 3D tube across the pipe, clamped at its two ends, with the "
              "flow in spanwise strips. Narrowing 1 − h_c/hc, Bernoulli flow, c = 1.05, "
              "hc = 1.1 mm, E = 8e5 Pa:", "",
@@ -300,12 +306,40 @@ def setup_section(setup: SetupAsBuilt | None, table1_Pa: float) -> list[str]:
                      f"softer than the latex's {e0:g} Pa.")
     if len(setup.pre_pressure) >= 2:
         (p_a, n_a), (p_b, n_b) = setup.pre_pressure[0], setup.pre_pressure[-1]
-        lines.append(f"- Water pressure: the 0.3 mm shell sealed at {p_b:g} Pa instead of "
-                     f"{p_a:g} Pa narrows by {_pct(n_b)} instead of {_pct(n_a)} at "
-                     f"{setup.match_Pa:g} Pa: the linear latex has no pressure stiffening (the "
-                     "pre-pressure inflates the ring towards the upper wall but does not "
-                     "stiffen it), so the water pressure as the experiments' stiffness knob "
-                     "needs the large-deformation latex, which this case does not have yet.")
+        line = (f"- Water pressure: the 0.3 mm shell sealed at {p_b:g} Pa instead of "
+                f"{p_a:g} Pa narrows by {_pct(n_b)} instead of {_pct(n_a)} at "
+                f"{setup.match_Pa:g} Pa: the linear latex has no pressure stiffening (the "
+                "pre-pressure inflates the ring towards the upper wall but does not stiffen "
+                "it)")
+        if len(setup.large_pre_pressure) >= 2:
+            (q_a, m_a), (q_b, m_b) = setup.large_pre_pressure[0], setup.large_pre_pressure[-1]
+            line += (f"; the large-deformation latex sealed at {q_b:g} Pa instead of {q_a:g} Pa "
+                     f"narrows by {_pct(m_b)} instead of {_pct(m_a)} (its inflation towards "
+                     "the upper wall and its stiffening by the hoop tension together; the "
+                     "narrowing is measured from the unloaded ring's gap).")
+        else:
+            line += "."
+        lines.append(line)
+    large = setup.large
+    if large is not None:
+        lin5, big5 = setup.variants[1].at(setup.match_Pa), large.at(setup.match_Pa)
+        if np.isfinite(lin5) and np.isfinite(big5):
+            lines.append(
+                f"- Large deformations: the 0.3 mm shell of neo-Hookean latex, its water "
+                f"holding the deformed cavity's area, narrows by {_pct(big5)} at "
+                f"{setup.match_Pa:g} Pa against the linear ring's {_pct(lin5)}: the linear "
+                "model holds only the linearised area, blind to the second-order area that "
+                "flattening a ring loses, whereas a ring that holds its deformed area cannot "
+                "flatten without stretching its hoop, and the water's pressure rises above "
+                "the air's.")
+        if setup.large_effective_modulus_Pa is not None and setup.large_match_Pa is not None:
+            e0 = setup.solid_modulus_Pa
+            lines.append(
+                f"- The solid cylinder matches the large-deformation shell at "
+                f"Δp = {setup.large_match_Pa:g} Pa ({_pct(large.at(setup.large_match_Pa))}) "
+                f"with E = {setup.large_effective_modulus_Pa:.3g} Pa, "
+                f"{e0 / setup.large_effective_modulus_Pa:.3g} times softer than the latex's "
+                f"{e0:g} Pa.")
     thick = next((v for v in setup.variants if "2 mm" in v.label), None)
     big = [v for v in setup.variants[1:] if np.isfinite(v.at(table1_Pa))
            and v.at(table1_Pa) >= 0.05]

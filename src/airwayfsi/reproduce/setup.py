@@ -14,7 +14,12 @@ The paper models its water-filled latex tube as a 2D plane-strain solid cylinder
   E0 cylinder the shell's narrowing (a root find on the E0 case);
 * the **water pressure's effect**: the thin shell sealed at pre-pressures ``pre_pressures_Pa``
   (the linear latex has no pressure stiffening, so the pre-pressure only inflates the ring,
-  and the narrowing at ``match_Pa`` shows whether it changes anything else).
+  and the narrowing at ``match_Pa`` shows whether it changes anything else);
+* with ``include_large``, the thin shell of **large-deformation (neo-Hookean) latex**, whose
+  water holds the deformed cavity's area (:class:`~airwayfsi.solid.hyperelastic_cavity.
+  HyperelasticCavity`), over the same pressure drops, its pre-pressure pair, and the solid
+  cylinder's effective modulus that matches it at ``match_Pa`` (at Table 1 no modulus does:
+  the cylinder's open branch ends before the shell's 35 %).
 
 Pure computation: cases in, dataclasses out.
 """
@@ -23,7 +28,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -89,6 +94,15 @@ class SetupAsBuilt:
         The first Δp at which the thin shell has no open steady state (None: open throughout).
     solid_modulus_Pa : float
         The solid cylinder's (the latex's) modulus E0 (Pa).
+    large : SetupVariant or None
+        The thin shell of large-deformation latex (also in ``variants``); None if not run.
+    large_pre_pressure : list of (float, float)
+        As ``pre_pressure``, for the large-deformation thin shell.
+    large_match_Pa : float or None
+        The Δp (Pa, ``match_Pa``) at which ``large_effective_modulus_Pa`` is matched.
+    large_effective_modulus_Pa : float or None
+        The solid cylinder's E giving the large-deformation shell's narrowing at
+        ``large_match_Pa``; None when that shell is not open there.
     """
 
     variants: list[SetupVariant]
@@ -97,6 +111,10 @@ class SetupAsBuilt:
     pre_pressure: list[tuple[float, float]]
     thin_closing_Pa: float | None
     solid_modulus_Pa: float
+    large: SetupVariant | None = None
+    large_pre_pressure: list[tuple[float, float]] = field(default_factory=list)
+    large_match_Pa: float | None = None
+    large_effective_modulus_Pa: float | None = None
 
 
 def _narrowing_of(case: Case, dp: float) -> float:
@@ -131,10 +149,51 @@ def _builder(data: dict[str, Any]) -> Callable[[], Case]:
     return lambda: build_case(config_from_dict(data))
 
 
+def _effective_modulus(solid: Case, target: float, at_Pa: float) -> float | None:
+    """The solid cylinder's E whose narrowing at ``at_Pa`` is ``target``: with Bernoulli flow
+    its state at ``(E, Δp)`` is that at ``(E0, Δp·E0/E)`` (module docstring), so
+    ``E = E0·at_Pa/Δp*`` with ``Δp*`` the root of the E0 case's narrowing − ``target``; None
+    when no Δp up to 1e7 Pa reaches it, or the cylinder has no open state on the way."""
+    e0 = solid.config.material.youngs_modulus_Pa
+
+    def excess(dp: float) -> float:
+        return _narrowing_of(solid, dp) - target
+
+    try:
+        hi = at_Pa
+        at_hi = excess(hi)
+        while at_hi < 0 and hi <= 1e7:
+            hi *= 4.0
+            at_hi = excess(hi)
+        if at_hi < 0:
+            return None
+        dp_star = brentq(excess, 0.25 * hi if hi > at_Pa else 0.0, hi, xtol=1e-10,
+                         rtol=1e-12)
+    except AirwayFSIError:  # the cylinder has no open state on the way
+        return None
+    return float(e0 * at_Pa / dp_star)
+
+
+def _pre_pressure(p0s: Sequence[float], match_Pa: float, material: dict[str, Any],
+                  progress: Callable[[str], None], what: str) -> list[tuple[float, float]]:
+    pre = []
+    for p0 in p0s:
+        progress(f"setup as built: {what} sealed at {p0:g} Pa")
+        case = build_case(config_from_dict({"case": "invitro-shell", "material": material,
+                                            "shell": {"mesh": "graded",
+                                                      "pre_pressure_Pa": float(p0)}}))
+        try:
+            pre.append((float(p0), _narrowing_of(case, match_Pa)))
+        except AirwayFSIError:
+            pre.append((float(p0), float("nan")))
+    return pre
+
+
 def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: float = 5.0,
                    pre_pressures_Pa: Sequence[float] = (0.0, 10.0),
                    include_3d: bool = True, mesh: dict[str, float] | None = None,
-                   progress: Callable[[str], None] = lambda _m: None) -> SetupAsBuilt:
+                   progress: Callable[[str], None] = lambda _m: None,
+                   include_large: bool = True) -> SetupAsBuilt:
     """The comparison of the module docstring; ``solid`` is the paper's in-vitro case (its
     modulus E0 and mesh), ``pressure_drops_Pa`` increasing and containing ``match_Pa``;
     ``mesh`` overrides the 3D tube's cross-section mesh (a quick run)."""
@@ -153,6 +212,13 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
         data = {"case": "invitro-shell", **extra,
                 "shell": {"mesh": "graded", **extra.get("shell", {})}}
         variants.append(_variant(label, _builder(data), dps))
+    large = None
+    if include_large:
+        label = "2D latex shell, t = 0.3 mm, water core, large-deformation (neo-Hookean) latex"
+        progress(f"setup as built: {label}")
+        large = _variant(label, _builder({"case": "invitro-shell", "shell": {"mesh": "graded"},
+                                          "material": {"model": "neo-hookean"}}), dps)
+        variants.append(large)
     if include_3d:
         progress("setup as built: 3D tube")
         data3: dict[str, Any] = {"case": "invitro-3d"}
@@ -166,28 +232,17 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
     e_eff = None
     if np.isfinite(target):
         progress("setup as built: effective modulus")
-
-        def excess(dp: float) -> float:
-            return _narrowing_of(solid, dp) - target
-
-        hi = match_Pa
-        at_hi = excess(hi)
-        while at_hi < 0 and hi <= 1e7:
-            hi *= 4.0
-            at_hi = excess(hi)
-        if at_hi >= 0:
-            dp_star = brentq(excess, 0.25 * hi if hi > match_Pa else 0.0, hi, xtol=1e-10,
-                             rtol=1e-12)
-            e_eff = float(e0 * match_Pa / dp_star)
-    pre = []
-    for p0 in pre_pressures_Pa:
-        progress(f"setup as built: thin shell sealed at {p0:g} Pa")
-        case = build_case(config_from_dict({"case": "invitro-shell",
-                                            "shell": {"mesh": "graded",
-                                                      "pre_pressure_Pa": float(p0)}}))
-        try:
-            pre.append((float(p0), _narrowing_of(case, match_Pa)))
-        except AirwayFSIError:
-            pre.append((float(p0), float("nan")))
+        e_eff = _effective_modulus(solid, target, match_Pa)
+    pre = _pre_pressure(pre_pressures_Pa, match_Pa, {}, progress, "thin shell")
+    large_pre: list[tuple[float, float]] = []
+    large_e, large_at = None, None
+    if large is not None:
+        large_pre = _pre_pressure(pre_pressures_Pa, match_Pa, {"model": "neo-hookean"},
+                                  progress, "large-deformation thin shell")
+        large_at = match_Pa
+        if np.isfinite(large.at(large_at)):
+            progress("setup as built: effective modulus of the large-deformation shell")
+            large_e = _effective_modulus(solid, large.at(large_at), large_at)
     return SetupAsBuilt(variants, float(match_Pa), e_eff, pre,
-                        float(closing[0]) if closing else None, float(e0))
+                        float(closing[0]) if closing else None, float(e0), large, large_pre,
+                        large_at, large_e)

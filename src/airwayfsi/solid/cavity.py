@@ -51,7 +51,7 @@ from ..errors import SolveError
 from .base import PressureFunction, SolidState
 from .linear import LinearElasticSolid
 
-__all__ = ["FilledCavitySolid", "polygon_area_p2"]
+__all__ = ["FilledCavitySolid", "cavity_loop_dofs", "polygon_area_p2", "polygon_area_p2_gradient"]
 
 
 def polygon_area_p2(nodes_m: np.ndarray) -> float:
@@ -78,6 +78,60 @@ def polygon_area_p2(nodes_m: np.ndarray) -> float:
     x = np.einsum("aq,adk->dkq", phi, pts)
     dx = np.einsum("aq,adk->dkq", dphi, pts)
     return float(0.5 * np.sum(w * (x[0] * dx[1] - x[1] * dx[0])))
+
+
+def polygon_area_p2_gradient(nodes_m: np.ndarray) -> np.ndarray:
+    r"""The derivative of :func:`polygon_area_p2` with respect to the nodes, shape (2, 2k)
+    (m² per m): ``∂A/∂x_a = ½ ∮ (φ_a y' − φ_a' y) dt``, ``∂A/∂y_a = ½ ∮ (φ_a' x − φ_a x') dt``
+    on each edge, by the same exact 3-point rule."""
+    p = np.asarray(nodes_m, dtype=float)
+    n = p.shape[1]
+    k = n // 2
+    i = 2 * np.arange(k)
+    idx = np.stack([i, i + 1, (i + 2) % n])  # (3, k) node of each edge's local node a
+    t = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
+    w = np.array([5.0, 8.0, 5.0]) / 18.0
+    phi = np.vstack([(1 - t) * (1 - 2 * t), 4 * t * (1 - t), t * (2 * t - 1)])
+    dphi = np.vstack([4 * t - 3, 4 - 8 * t, 4 * t - 1])
+    pts = p[:, idx]  # (2, 3, k)
+    x = np.einsum("aq,dak->dkq", phi, pts)
+    dx = np.einsum("aq,dak->dkq", dphi, pts)
+    gx = 0.5 * (np.einsum("q,aq,kq->ak", w, phi, dx[1])
+                - np.einsum("q,aq,kq->ak", w, dphi, x[1]))
+    gy = 0.5 * (np.einsum("q,aq,kq->ak", w, dphi, x[0])
+                - np.einsum("q,aq,kq->ak", w, phi, dx[0]))
+    out = np.zeros((2, n))
+    np.add.at(out[0], idx, gx)
+    np.add.at(out[1], idx, gy)
+    return out
+
+
+def cavity_loop_dofs(mesh: skfem.Mesh, basis_u: skfem.CellBasis, facets: np.ndarray,
+                     name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The u_x and u_y dofs of a P2 vector basis at the nodes of a closed chain of facets, in
+    order (vertex, mid-node, vertex, …); ``name`` names the chain in the error.
+
+    Raises ``ValueError`` unless the facets form one closed curve."""
+    b = basis_u
+    adj: dict[int, list[tuple[int, int]]] = {}
+    for f in facets.tolist():
+        v0, v1 = int(mesh.facets[0, f]), int(mesh.facets[1, f])
+        adj.setdefault(v0, []).append((f, v1))
+        adj.setdefault(v1, []).append((f, v0))
+    if not adj or any(len(lst) != 2 for lst in adj.values()):
+        raise ValueError(f"the cavity {name} must be one closed curve")
+    start = min(adj)
+    v, prev = start, -1
+    dx: list[int] = []
+    dy: list[int] = []
+    for _ in range(facets.size):
+        f, w = next((f, w) for f, w in adj[v] if f != prev)
+        dx += [int(b.nodal_dofs[0, v]), int(b.facet_dofs[0, f])]
+        dy += [int(b.nodal_dofs[1, v]), int(b.facet_dofs[1, f])]
+        prev, v = f, w
+    if v != start:
+        raise ValueError(f"the cavity {name} must be one closed curve")
+    return np.array(dx), np.array(dy)
 
 
 class FilledCavitySolid:
@@ -248,27 +302,8 @@ class FilledCavitySolid:
 
     def _loop_dofs(self, facets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The u_x and u_y dofs of the nodes of a closed chain of facets, in order (vertex,
-        mid-node, vertex, …)."""
-        mesh, b = self.mesh, self.basis_u
-        adj: dict[int, list[tuple[int, int]]] = {}
-        for f in facets.tolist():
-            v0, v1 = int(mesh.facets[0, f]), int(mesh.facets[1, f])
-            adj.setdefault(v0, []).append((f, v1))
-            adj.setdefault(v1, []).append((f, v0))
-        if any(len(lst) != 2 for lst in adj.values()):
-            raise ValueError(f"the cavity {', '.join(self.cavity)} must be one closed curve")
-        start = min(adj)
-        v, prev = start, -1
-        dx: list[int] = []
-        dy: list[int] = []
-        for _ in range(facets.size):
-            f, w = next((f, w) for f, w in adj[v] if f != prev)
-            dx += [int(b.nodal_dofs[0, v]), int(b.facet_dofs[0, f])]
-            dy += [int(b.nodal_dofs[1, v]), int(b.facet_dofs[1, f])]
-            prev, v = f, w
-        if v != start:
-            raise ValueError(f"the cavity {', '.join(self.cavity)} must be one closed curve")
-        return np.array(dx), np.array(dy)
+        mid-node, vertex, …): :func:`cavity_loop_dofs`."""
+        return cavity_loop_dofs(self.mesh, self.basis_u, facets, ", ".join(self.cavity))
 
     def boundary_nodes(self, boundary: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The base solid's boundary nodes (points (2, m), dofs of u_x and u_y)."""

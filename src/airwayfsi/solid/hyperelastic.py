@@ -549,6 +549,12 @@ class HyperelasticLoads:
     body_force_N_m3: tuple[float, float] | None = None
 
 
+#: Newton iterates in a row whose residuals, all below the tolerance, stay within a factor of
+#: two of each other: the residual is at its rounding floor and the state is accepted
+#: (:attr:`NewtonSettings.increment_rtol`).
+STAGNANT_ITERATIONS = 3
+
+
 @dataclass(frozen=True)
 class NewtonSettings:
     """Tolerances and limits of the Newton solver and the load stepping.
@@ -563,7 +569,12 @@ class NewtonSettings:
         residual_floors`), the tolerance is that floor.
     increment_rtol
         ... and the Newton correction at that state, relative to the solution (displacement
-        and pressure separately), is at most this.
+        and pressure separately), is at most this — or the residual has reached its floor:
+        :data:`STAGNANT_ITERATIONS` iterates in a row below the tolerance and within a factor
+        of two of each other (near a singular tangent, a buckling load or a weakly held
+        rigid-body mode, the correction of a residual at its rounding floor is that rounding
+        amplified along the soft mode, 1e-8 to 1e-6 of the solution on a thin ring at
+        ``7e-12``, and does not fall as Newton goes on).
     max_iterations
         Newton iterations per load step.
     line_search
@@ -1555,6 +1566,11 @@ class HyperelasticSolid:
             residuals.append(ev.relative)
             increments.append(inc)
             if ev.relative <= tol and inc <= settings.increment_rtol:
+                return _Outcome(True, x, it, residuals, increments, min_det_F=ev.min_det_F,
+                                floor=floor)
+            last = residuals[-STAGNANT_ITERATIONS:]
+            if (len(last) == STAGNANT_ITERATIONS and max(last) <= tol
+                    and min(last) > 0.5 * max(last)):  # at its floor (increment_rtol)
                 return _Outcome(True, x, it, residuals, increments, min_det_F=ev.min_det_F,
                                 floor=floor)
             if it == settings.max_iterations:

@@ -205,3 +205,38 @@ def test_sweep_warm_starts_and_refuses_pcrit() -> None:
                                                              rel=1e-9)
     with pytest.raises(ConfigError, match="invitro-3d"):
         case.pcrit()
+
+
+def test_a_built_tube_is_reused_for_another_modulus_and_fluid() -> None:
+    """``Case.reconfigured`` on the tube (what a study over E and the fluid keys does): the
+    same steady state and 3D displacement as a tube built for them, to the coupling's
+    tolerance; the geometry still needs a rebuild."""
+    from airwayfsi.cases import build_case, reusable_keys
+    from airwayfsi.config import with_overrides
+
+    base = config_from_dict({
+        "case": "invitro-3d", "mesh": {"size_min_m": COARSE[0], "size_max_m": COARSE[1]},
+        "tube3d": {"n_strips": 2}, "coupling": {"cache": False}})
+    keys = reusable_keys(base)
+    assert {"material.youngs_modulus_Pa", "fluid.separation_coefficient",
+            "fluid.tissue_pressure_Pa"} <= keys and "geometry.gap_m" not in keys
+    assert "material.youngs_modulus_Pa" not in reusable_keys(
+        with_overrides(base, {"coupling.operator": "direct", "coupling.strategy": "aitken"}))
+    built = build_case(base)
+    built.solve(600.0)
+    other = with_overrides(base, {"material.youngs_modulus_Pa": 2e5,
+                                  "fluid.separation_coefficient": 1.2,
+                                  "fluid.tissue_pressure_Pa": 20.0})
+    reused = built.reconfigured(other)
+    assert reused.last is None  # type: ignore[attr-defined]
+    fresh = build_case(other)
+    a, b = reused.solve(300.0), fresh.solve(300.0)
+    assert a.constriction_height_m == pytest.approx(b.constriction_height_m, rel=1e-9)
+    assert a.fluid.flow_rate_m3_s == pytest.approx(b.fluid.flow_rate_m3_s, rel=1e-9)
+    ua = reused.solid_state(a).displacement
+    ub = fresh.solid_state(b).displacement
+    assert np.max(np.abs(ua - ub)) <= 1e-7 * np.max(np.abs(ub))
+    # the original is left as it was
+    assert built.config.material.youngs_modulus_Pa == 8e5
+    with pytest.raises(ValueError, match="geometry.gap_m need build_case"):
+        built.reconfigured(with_overrides(base, {"geometry.gap_m": 1e-3}))

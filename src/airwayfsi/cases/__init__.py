@@ -32,6 +32,7 @@ BUILDERS: dict[str, CaseBuilder] = {
 CASE_TYPES: dict[str, type[Case]] = {
     "invitro": InVitroCase,
     "palate": PalateCase,
+    "invitro-3d": Tube3DCase,
 }
 
 

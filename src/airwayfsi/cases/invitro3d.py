@@ -28,8 +28,8 @@ from typing import Any, Literal
 import numpy as np
 
 from .._types import FloatArray
-from ..config import Config
-from ..coupling import CoupledSolution, SweepPoint, SweepResult
+from ..config import Config, FluidConfig
+from ..coupling import CoupledSolution, SolidWall, SweepPoint, SweepResult
 from ..coupling.strips import StripSolution, StripWall, solve_strips
 from ..errors import ConfigError, CouplingError
 from ..geometry import InVitroGeometry, mesh_invitro
@@ -57,6 +57,30 @@ class Tube3DCase(Case):
         """The wall, typed."""
         assert isinstance(self.wall, StripWall)
         return self.wall
+
+    @classmethod
+    def reusable_keys(cls, config: Config) -> frozenset[str]:
+        """Every fluid key (the builder reads only the tissue pressure, which
+        :meth:`reconfigured` gives the wall) and Young's modulus with a compliance operator
+        (``coupling.operator`` not ``"direct"``): a study over them reuses the tube's mesh,
+        factorisation and operator instead of its set-up of several seconds."""
+        keys = {f"fluid.{k}" for k in FluidConfig.model_fields if k != "apply_wall_shear"}
+        if config.coupling.operator != "direct":
+            keys.add("material.youngs_modulus_Pa")
+        return frozenset(keys)
+
+    def reconfigured(self, config: Config) -> Tube3DCase:
+        """:meth:`Case.reconfigured`, without the last strips' solution (of the other
+        configuration)."""
+        case = super().reconfigured(config)
+        assert isinstance(case, Tube3DCase)
+        case.last = None
+        return case
+
+    def _reconfigure_wall(self, wall: SolidWall, config: Config) -> None:
+        """The tissue pressure, as the builder sets it."""
+        if isinstance(wall, StripWall):
+            wall.tissue_pressure_Pa = config.fluid.tissue_pressure_Pa or 0.0
 
     def thickness(self) -> tuple[FloatArray, FloatArray]:
         """The cross-section's outline and its thickness, the diameter 2R (m)."""
@@ -153,7 +177,11 @@ class Tube3DCase(Case):
         on its band)."""
         if self.last is None:
             raise ValueError("solid_state: solve the case first")
-        return self.strips.state(self.last.pressure_Pa - self.strips.tissue_pressure_Pa)
+        state = self.strips.state(self.last.pressure_Pa - self.strips.tissue_pressure_Pa)
+        if self.displacement_scale == 1.0:
+            return state
+        # a case reconfigured to another E: the built solid's displacement scaled
+        return replace(state, displacement=state.displacement * self.displacement_scale)
 
     def strip_table(self, sol: StripSolution) -> dict[str, Any]:
         """Per strip: centre ``z`` (m), flow rate (m³/s, deformed and rigid), narrowest gap (m)

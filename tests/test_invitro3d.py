@@ -240,3 +240,17 @@ def test_a_built_tube_is_reused_for_another_modulus_and_fluid() -> None:
     assert built.config.material.youngs_modulus_Pa == 8e5
     with pytest.raises(ValueError, match="geometry.gap_m need build_case"):
         built.reconfigured(with_overrides(base, {"geometry.gap_m": 1e-3}))
+
+
+def test_a_failed_sweep_point_keeps_its_rigid_flow_rate() -> None:
+    """A point whose coupling does not converge is recorded with its reason and the rigid
+    tube's flow rate at its Δp (the sum over the strips), as a converged point has it."""
+    from airwayfsi.cases import build_case
+
+    data = {"case": "invitro-3d", "mesh": {"size_min_m": COARSE[0], "size_max_m": COARSE[1]},
+            "tube3d": {"n_strips": 2}, "coupling": {"cache": False}}
+    good = build_case(config_from_dict(data)).sweep([600.0]).points[0]
+    data["coupling"] = {"cache": False, "max_iterations": 1}
+    bad = build_case(config_from_dict(data)).sweep([600.0]).points[0]
+    assert good.outcome == "converged" and bad.outcome != "converged" and bad.message
+    assert bad.flow_rate_rigid_m3_s == pytest.approx(good.flow_rate_rigid_m3_s, rel=1e-12)

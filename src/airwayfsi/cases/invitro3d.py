@@ -145,12 +145,23 @@ class Tube3DCase(Case):
                 pt = SweepPoint(float(dp), sol.rigid_flow_rate_m3_s, h_rest_c, "converged",
                                 self.as_coupled(sol), "", sol.iterations)
             except CouplingError as err:
-                pt = SweepPoint(float(dp), float("nan"), h_rest_c, err.outcome, None, str(err),
-                                err.iterations)
+                pt = SweepPoint(float(dp), self._rigid_flow_rate(float(dp)), h_rest_c,
+                                err.outcome, None, str(err), err.iterations)
             points.append(pt)
             if progress:
                 progress(pt)
         return SweepResult(points)
+
+    def _rigid_flow_rate(self, dp: float) -> float:
+        """The rigid tube's total flow rate (m³/s) at Δp, the sum over the strips at rest
+        (NaN if the fluid model fails there)."""
+        w = self.strips
+        try:
+            return float(sum(self.fluid.solve(ch, dp, self.config.fluid.outlet_pressure_Pa)
+                             .flow_rate_m3_s
+                             for ch in w.strip_channels(np.zeros(w.state_size))))
+        except (RuntimeError, ValueError, ArithmeticError):
+            return float("nan")
 
     def sweep_report(self, result: SweepResult) -> dict[str, Any]:
         """The strips at the last converged Δp (``tube3d``)."""

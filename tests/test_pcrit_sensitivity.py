@@ -82,3 +82,23 @@ def test_the_command_line_writes_the_sensitivity(tmp_path: Path) -> None:
     r = runner.invoke(app, ["pcrit", str(case), "--kind", "passive", "--sensitivity",
                             "--out", str(tmp_path / "x")])
     assert r.exit_code == 2 and "--sensitivity" in r.output
+
+
+@pytest.mark.parametrize("geometry", ["exact", "linearised"])
+def test_a_palate_reconfigured_to_another_modulus_keeps_its_reference_pressure(
+        geometry: str) -> None:
+    """The palate's faces away from the airway carry p_ref (here a tissue pressure of 30 Pa):
+    the wall keeps its response to it, which another E scales as it scales the compliance.
+    The reconfigured velum's steady state is the rebuilt one's (without the scaling of that
+    response it is not: the narrowing 25 % below the rebuilt one's, 16.7 % against 22.2 %)."""
+    data = {"case": "palate", "wall": {"geometry": geometry},
+            "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
+            "fluid": {"tissue_pressure_Pa": 30.0}}
+    cfg = config_from_dict(data)
+    built = af.build_case(cfg)
+    built.solve()
+    other = config_from_dict({**data, "material": {"youngs_modulus_Pa": 2.5e4}})
+    a, b = built.reconfigured(other).solve(), af.build_case(other).solve()
+    assert a.converged and b.converged
+    assert a.constriction_height_m == pytest.approx(b.constriction_height_m, rel=1e-8)
+    assert a.fluid.flow_rate_m3_s == pytest.approx(b.fluid.flow_rate_m3_s, rel=1e-8)

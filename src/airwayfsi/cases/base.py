@@ -47,6 +47,7 @@ from ..coupling import (
     trace_branch,
 )
 from ..coupling.contact import contact_solid_state
+from ..coupling.walls import LinearFEWall
 from ..errors import ConfigError
 from ..fluid import RNSP, Bernoulli, FluidModel
 from ..io.results import ExtraFiles
@@ -208,6 +209,8 @@ class Case:
                                  "'compliance', a linear solid)")
             scale = e_old / e_new
             wall.set_compliance(compliance * scale)
+            if isinstance(wall, LinearFEWall):  # its response to the reference loads too
+                wall.scale_reference(scale)
         return dataclasses.replace(
             self, config=config, wall=wall, fluid=make_fluid(config.fluid),
             setup_seconds={}, warnings=list(self.warnings),

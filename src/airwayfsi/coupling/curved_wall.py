@@ -149,6 +149,11 @@ class CurvedWall(LinearFEWall, GapWall):
     def _ref(self) -> FloatArray:
         return self.reference_pressure_Pa * self.reference_load
 
+    def scale_reference(self, factor: float) -> None:
+        """The gap change under ``p_ref`` (:meth:`_offset`, computed with this wall's solid if
+        not yet) times ``factor``, as a new array (a shallow copy shares the old one)."""
+        self._d_ref = np.asarray(self._offset() * factor)
+
     def _offset(self) -> FloatArray:
         """``d_ref`` (m): the gap change under ``p_ref`` on the reference faces alone."""
         if self._d_ref is None:

@@ -432,6 +432,12 @@ class ExactFEWall(LinearFEWall, DeformedInterface):
         """``(2 n_c, 2 n_c)``: chain nodal forces → chain nodal displacements."""
         return (2 * self.n_nodes, 2 * self.n_nodes)
 
+    def scale_reference(self, factor: float) -> None:
+        """The chain displacement under ``p_ref`` (:meth:`_offset`, computed with this wall's
+        solid if not yet) times ``factor``, as a new array (a shallow copy shares the old
+        one)."""
+        self._z_ref = np.asarray(self._offset() * factor)
+
     def _offset(self) -> FloatArray:
         """``z_ref`` (m): the chain's displacement under ``p_ref`` on the reference faces."""
         if self._z_ref is None:

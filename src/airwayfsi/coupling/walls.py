@@ -336,6 +336,12 @@ class LinearFEWall(ABC):
                              f"{matrix.shape}")
         self._compliance = np.array(matrix, dtype=float)
 
+    def scale_reference(self, factor: float) -> None:
+        """For a copy of this wall whose solid's modulus is divided by ``factor`` (its
+        compliance scaled by ``factor``, :meth:`~airwayfsi.Case.reconfigured`): scale what
+        the wall keeps of the solid's response to its reference loads as well. None here."""
+        return None  # a hook: the walls that keep a reference response override it
+
     def operator_key(self) -> str:
         """SHA-256 of everything the compliance matrix depends on.
 

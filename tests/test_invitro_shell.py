@@ -165,3 +165,27 @@ def test_graded_ring_grid_is_symmetric_and_has_the_boundary_ends_as_vertices() -
     assert d.min() == pytest.approx(1e-4, rel=0.02) and d.max() <= 1.2e-3 * 1.02
     with pytest.raises(ConfigError, match="shell.cell_aspect"):
         config_from_dict({"case": "invitro-shell", "shell": {"cell_aspect": 0.5}})
+
+
+def test_a_built_shell_is_reused_for_another_modulus() -> None:
+    """``Case.reconfigured`` on the linear shell (what a study over E does), sealed at a
+    pre-pressure: the same steady state and water core as a shell built for that modulus (the
+    bordered system's displacement scales with 1/E, the water's pressure does not)."""
+    from airwayfsi.cases import reusable_keys
+
+    data = {"case": "invitro-shell", "shell": {"mesh": "graded", "pre_pressure_Pa": 2.0}}
+    base = config_from_dict(data)
+    assert "material.youngs_modulus_Pa" in reusable_keys(base)
+    assert not reusable_keys(config_from_dict({**data, "material": {"model": "neo-hookean"}}))
+    built = af.build_case(base)
+    built.solve(1.0)
+    other = config_from_dict({**data, "material": {"youngs_modulus_Pa": 1.6e6}})
+    reused, fresh = built.reconfigured(other), af.build_case(other)
+    assert isinstance(reused, InVitroShellCase) and isinstance(fresh, InVitroShellCase)
+    a, b = reused.solve(5.0), fresh.solve(5.0)
+    # to the coupling's tolerance (the iterations differ in their round-off: measured 1e-9)
+    assert a.constriction_height_m == pytest.approx(b.constriction_height_m, rel=1e-8)
+    core_a = reused.water_core(reused.solid_state(a))
+    core_b = fresh.water_core(fresh.solid_state(b))
+    for key, value in core_b.items():
+        assert core_a[key] == pytest.approx(value, rel=1e-7, abs=1e-14), key

@@ -33,6 +33,7 @@ CASE_TYPES: dict[str, type[Case]] = {
     "invitro": InVitroCase,
     "palate": PalateCase,
     "invitro-3d": Tube3DCase,
+    "invitro-shell": InVitroShellCase,
 }
 
 

@@ -31,7 +31,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._types import FloatArray
-from ..config import Config
+from ..config import Config, FluidConfig
 from ..coupling import CoupledSolution
 from ..coupling.exact_wall import ExactFEWall, FlatWall
 from ..coupling.hyperelastic_wall import HyperelasticWall
@@ -48,6 +48,22 @@ class InVitroShellCase(Case):
     InVitroShellGeometry` and ``solid`` a :class:`~airwayfsi.solid.FilledCavitySolid`."""
 
     geometry: InVitroShellGeometry
+
+    @classmethod
+    def reusable_keys(cls, config: Config) -> frozenset[str]:
+        """For the linear ring: every fluid key the builder does not read (all but
+        ``tissue_pressure_Pa`` and ``apply_wall_shear``, which this case refuses) and
+        Young's modulus with a compliance operator (``coupling.operator`` not ``"direct"``):
+        the bordered system's displacement scales with 1/E and the water's pressure does not,
+        so the compliance and the pre-pressure's response scale together. None for a
+        large-deformation ring, whose wall starts each solve from its last."""
+        if config.material.model != "linear":
+            return frozenset()
+        keys = {f"fluid.{k}" for k in FluidConfig.model_fields
+                if k not in ("apply_wall_shear", "tissue_pressure_Pa")}
+        if config.coupling.operator != "direct":
+            keys.add("material.youngs_modulus_Pa")
+        return frozenset(keys)
 
     def thickness(self) -> tuple[FloatArray, FloatArray]:
         """The ring's outer circle and its local thickness, the wall's ``t`` (m)."""
@@ -77,7 +93,8 @@ class InVitroShellCase(Case):
                         (deformed - cavity.area_sealed_m2) / cavity.area_sealed_m2}
         assert isinstance(solid, FilledCavitySolid)
         a0 = solid.cavity_area()
-        sealed = p0 * solid.area_compliance_m2_Pa
+        # the built ring's compliance, scaled for a case reconfigured to another E
+        sealed = p0 * solid.area_compliance_m2_Pa * self.displacement_scale
         change = solid.area_change(state.displacement)
         deformed = solid.cavity_area(state.displacement)
         return {"pressure_Pa": p0 + float(state.cavity_pressure_Pa or 0.0),

@@ -90,7 +90,7 @@ def test_the_deformed_area_is_held_under_the_coupled_load(large: InVitroShellCas
     free = cavity.solid.solve(pressures=wall._loads(sol.fluid.pressure_Pa))
     assert abs(cavity.area(free.displacement) / core["area_rest_m2"] - 1.0) > 1e-4
     # holding the deformed area stretches the hoop: the water's pressure above the air's
-    assert 5.0 < core["pressure_Pa"] < 40.0  # measured 18.3 Pa
+    assert 17.5 < core["pressure_Pa"] < 19.0  # measured 18.33 Pa
     assert core["pressure_Pa"] == state.cavity_pressure_Pa
     assert large.report(sol, state)["water_core"] == core
     assert max(cavity.pressure_iterations) <= 12
@@ -107,7 +107,7 @@ def test_the_large_deformation_ring_tends_to_the_linear_one_at_small_loads() -> 
         a, b = linear.solve(dp), large.solve(dp)
         assert a.converged and b.converged
         rel.append(abs(narrowing(b) / narrowing(a) - 1.0))
-    assert rel[0] < 2e-3
+    assert rel == pytest.approx([1.16e-3, 3.54e-3, 1.18e-2], rel=0.05)  # as measured
     orders = np.diff(np.log(rel)) / np.diff(np.log(dps))
     assert np.all(orders > 1.3), orders
 
@@ -119,10 +119,10 @@ def test_the_large_deformation_ring_is_stiffer_than_the_linear_one_and_stays_ope
     large = af.build_case(config_from_dict(LARGE))
     linear = af.build_case(config_from_dict(GRADED))
     five = large.solve(5.0)
-    assert 0.05 < narrowing(five) < 0.08
-    assert 0.13 < narrowing(linear.solve(5.0)) < 0.17
+    assert 0.0625 < narrowing(five) < 0.0640  # measured 6.321 %
+    assert 0.145 < narrowing(linear.solve(5.0)) < 0.155  # measured 14.97 %
     table1 = large.solve(600.0)
-    assert table1.converged and 0.30 < narrowing(table1) < 0.40
+    assert table1.converged and 0.345 < narrowing(table1) < 0.355  # measured 35.05 %
     assert table1.fluid.flow_rate_m3_s < table1.rigid.flow_rate_m3_s
 
 

@@ -177,6 +177,17 @@ class Case:
         solve from its last: none); a case whose builder reads fewer says more."""
         return cls._FLUID_ONLY if config.material.model == "linear" else frozenset()
 
+    @staticmethod
+    def _linear_keys(config: Config, read: tuple[str, ...] = ("apply_wall_shear",)
+                     ) -> frozenset[str]:
+        """Every fluid key but those the builder reads (``read``), and Young's modulus with a
+        compliance operator (``coupling.operator`` not ``"direct"``): the reusable keys of a
+        linear wall whose builder reads no other fluid key (:meth:`reusable_keys`)."""
+        keys = {f"fluid.{k}" for k in FluidConfig.model_fields if k not in read}
+        if config.coupling.operator != "direct":
+            keys.add("material.youngs_modulus_Pa")
+        return frozenset(keys)
+
     def reconfigured(self, config: Config) -> Case:
         """This case for ``config``, which differs from :attr:`config` only in
         :meth:`reusable_keys`: the same mesh, solid and operators, a new fluid model, and a

@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from .._types import FloatArray
-from ..config import Config, FluidConfig
+from ..config import Config
 from ..coupling import FEWall
 from ..coupling.exact_wall import ExactFEWall, FlatWall
 from ..coupling.hyperelastic_wall import HyperelasticWall
@@ -59,10 +59,7 @@ class InVitroCase(Case):
         if config.material.model != "linear" or config.fluid.apply_wall_shear:
             return frozenset()  # a large-deformation wall warm-starts from its last solve;
             # the wall shear's compliance is built on first use, on the solid
-        keys = {f"fluid.{k}" for k in FluidConfig.model_fields if k != "apply_wall_shear"}
-        if config.coupling.operator != "direct":
-            keys.add("material.youngs_modulus_Pa")
-        return frozenset(keys)
+        return cls._linear_keys(config)
 
     def _reconfigure_wall(self, wall: SolidWall, config: Config) -> None:
         """The tissue pressure, as the builder sets it."""

@@ -28,7 +28,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._types import FloatArray
-from ..config import Config, FluidConfig
+from ..config import Config
 from ..coupling import CoupledSolution, SolidWall, SweepPoint, SweepResult
 from ..coupling.strips import StripSolution, StripWall, solve_strips
 from ..errors import ConfigError, CouplingError
@@ -64,10 +64,7 @@ class Tube3DCase(Case):
         :meth:`reconfigured` gives the wall) and Young's modulus with a compliance operator
         (``coupling.operator`` not ``"direct"``): a study over them reuses the tube's mesh,
         factorisation and operator instead of its set-up of several seconds."""
-        keys = {f"fluid.{k}" for k in FluidConfig.model_fields if k != "apply_wall_shear"}
-        if config.coupling.operator != "direct":
-            keys.add("material.youngs_modulus_Pa")
-        return frozenset(keys)
+        return cls._linear_keys(config)
 
     def reconfigured(self, config: Config) -> Tube3DCase:
         """:meth:`Case.reconfigured`, without the last strips' solution (of the other

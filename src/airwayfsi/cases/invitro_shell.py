@@ -31,7 +31,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._types import FloatArray
-from ..config import Config, FluidConfig
+from ..config import Config
 from ..coupling import CoupledSolution
 from ..coupling.exact_wall import ExactFEWall, FlatWall
 from ..coupling.hyperelastic_wall import HyperelasticWall
@@ -59,11 +59,7 @@ class InVitroShellCase(Case):
         large-deformation ring, whose wall starts each solve from its last."""
         if config.material.model != "linear":
             return frozenset()
-        keys = {f"fluid.{k}" for k in FluidConfig.model_fields
-                if k not in ("apply_wall_shear", "tissue_pressure_Pa")}
-        if config.coupling.operator != "direct":
-            keys.add("material.youngs_modulus_Pa")
-        return frozenset(keys)
+        return cls._linear_keys(config, ("apply_wall_shear", "tissue_pressure_Pa"))
 
     def thickness(self) -> tuple[FloatArray, FloatArray]:
         """The ring's outer circle and its local thickness, the wall's ``t`` (m)."""

@@ -36,7 +36,7 @@ from airwayfsi.coupling import (
     solve_coupled,
     starling_fit,
 )
-from airwayfsi.coupling.relaxation import NewtonStrategy
+from airwayfsi.coupling.relaxation import NewtonStrategy, Relaxation
 from airwayfsi.errors import ClosureError, ConvergenceError
 from airwayfsi.fluid import Bernoulli
 
@@ -276,11 +276,16 @@ def test_a_start_that_does_not_converge_from_rest_is_approached(palate: af.Case)
     assert full.iterations > 30
     assert sol.fluid.flow_rate_m3_s == pytest.approx(full.fluid.flow_rate_m3_s, rel=1e-8)
     # with the Newton retry (the wall with its compliance operator) the same 30 iterations
-    # per state find the Pcrit of the full iteration budget
+    # per state find the Pcrit of the full iteration budget, −221.80 Pa, to 0.3 Pa: once the
+    # retry was needed the states are solved by Newton, which reaches open states nearer the
+    # closure (the last one at −219.96 Pa, gap 8.5 µm) than Aitken's safe iterates, which fall
+    # below the closure floor first (−219.21 Pa, 12.3 µm); the gap's secant to zero from there
+    # gives −221.57 Pa
     palate.ensure_compliance()
     retried = clinical_pcrit(palate.wall, palate.fluid, -600.0, few, palate.relaxation)
     assert retried.boundary.beyond == "closed" and retried.boundary.continuous
-    assert retried.pressure_Pa == pytest.approx(-221.80, abs=0.01)
+    assert retried.pressure_Pa == pytest.approx(-221.80, abs=0.3)
+    assert retried.boundary.gap_before_m < 1e-5
 
 
 def test_the_end_of_the_open_branch_does_not_depend_on_the_strategy() -> None:
@@ -296,8 +301,18 @@ def test_the_end_of_the_open_branch_does_not_depend_on_the_strategy() -> None:
     case.ensure_compliance()
     settings = coupling_settings(case.config.coupling)
     assert case.config.coupling.strategy == "aitken"
-    b = closing_upstream_pressure(case.wall, case.fluid, 0.0, 40.0, 4000.0, settings,
-                                  case.relaxation, steps=20)
+    configured: list[int] = []
+
+    def aitken() -> Relaxation:
+        configured.append(1)
+        return case.relaxation()
+
+    b = closing_upstream_pressure(case.wall, case.fluid, 0.0, 40.0, 4000.0, settings, aitken,
+                                  steps=20)
+    # once a state has needed the Newton retry the search goes on with Newton first: Aitken
+    # runs on the 11 states up to the first retry, not on all 47 (each of the 36 after would
+    # spend its 200 iterations before the retry)
+    assert b.evaluations == 47 and len(configured) == 11
     newton = closing_upstream_pressure(
         case.wall, case.fluid, 0.0, 40.0, 4000.0, replace(settings, max_iterations=30),
         lambda: NewtonStrategy(), steps=20)

@@ -263,25 +263,46 @@ def _solver(wall: Wall, fluid: FluidModel, settings: CouplingSettings,
     converging is a property of the strategy and its iteration budget, not of the airway (on
     the in-vitro tube at E = 5 kPa, Aitken's 200 iterations ended the open branch 69 Pa, 4 %,
     before Newton's and the continuation's end; ``tests/test_clinical_pcrit.py``). Only a state
-    that Newton does not reach either counts as having no steady state."""
+    that Newton does not reach either counts as having no steady state.
+
+    Once a state has needed the retry, the states after it (the search moves on towards the
+    end, where the contraction is worse) are solved by Newton, and by the configured strategy
+    only when a Newton iterate would cross the opposite wall (the safe iterations step short of
+    it): a state that Newton does not reach has no steady state, as before, without the
+    configured strategy's whole iteration budget spent on it first (on the in-vitro closing
+    search at E = 5 kPa, 20 of its 36 states needed the retry, and their 4000 Aitken
+    iterations were 70 % of its time)."""
     retry = newton_retry and newton_retry_available(wall, settings)
     newton = replace(settings, max_iterations=NEWTON_RETRY_ITERATIONS)
+    newton_first = False
+
+    def by_newton(dp: float, downstream_Pa: float, start: FloatArray | None
+                  ) -> CoupledSolution:
+        return solve_coupled(wall, fluid, dp, downstream_Pa, newton,
+                             NewtonStrategy(broyden=fluid.jacobian_kind == "approximate"),
+                             start)
 
     def solve(upstream_Pa: float, downstream_Pa: float,
               start: FloatArray | None) -> CoupledSolution:
+        nonlocal newton_first
         dp = upstream_Pa - downstream_Pa
+        if newton_first:
+            try:
+                return by_newton(dp, downstream_Pa, start)
+            except ClosureError:
+                pass
         strategy = relaxation()
         try:
             return solve_coupled(wall, fluid, dp, downstream_Pa, settings, strategy, start)
         except ConvergenceError as err:
-            if not retry or isinstance(strategy, NewtonStrategy):
+            if not retry or newton_first or isinstance(strategy, NewtonStrategy):
                 raise
             try:
-                return solve_coupled(wall, fluid, dp, downstream_Pa, newton,
-                                     NewtonStrategy(broyden=fluid.jacobian_kind
-                                                    == "approximate"), start)
+                sol = by_newton(dp, downstream_Pa, start)
             except (ConvergenceError, ClosureError):
                 raise err from None
+            newton_first = True
+            return sol
     return solve
 
 

@@ -549,14 +549,19 @@ class ExactFEWall(LinearFEWall, DeformedInterface):
         cols = np.concatenate([self.stations, n + self.stations])
         h_z = sp.csr_matrix((np.concatenate([-geo.e[0], -geo.e[1]]), (rows, cols)),
                             shape=(ns, 2 * n))
-        g = self._load_matrix(state) @ self.extension
-        dp_dz = (sp.csr_matrix(p_h) @ h_z).toarray() if sp.issparse(p_h) \
-            else np.asarray(p_h) @ h_z.toarray()
+        # C (G E P_h H_z + K_g) with the dense C applied to the sparse factors first: C G E is
+        # (2 n_c, n_s) and H_z, K_g sparse, so no (2 n_c)^3 dense product is formed
+        c_t = np.asarray(self._compliance).T
+        cg = np.asarray((self._load_matrix(state) @ self.extension).T @ c_t).T  # C G E
         if exact:
+            dp_dz = (sp.csr_matrix(p_h) @ h_z).toarray() if sp.issparse(p_h) \
+                else np.asarray(p_h) @ h_z.toarray()
             p_s = finite_difference_streamwise_jacobian(fluid, ch, pressure_drop_Pa,
                                                         outlet_pressure_Pa)
-            dp_dz = dp_dz + p_s @ self._streamwise_jacobian(geo)
-        fluid_part = g @ dp_dz
+            fluid_part = cg @ (dp_dz + p_s @ self._streamwise_jacobian(geo))
+        else:
+            cgp = (np.asarray(sp.csr_matrix(p_h).T @ cg.T).T if sp.issparse(p_h)
+                   else cg @ np.asarray(p_h))
+            fluid_part = np.asarray(h_z.T @ cgp.T).T
         k_g = self._geometric_stiffness(np.asarray(self.extension @ p), state)
-        total = np.asarray(fluid_part) + k_g.toarray()
-        return np.asarray(self._compliance @ total)
+        return np.asarray(fluid_part + np.asarray(k_g.T @ c_t).T)

@@ -176,6 +176,31 @@ def test_the_jacobian_matches_central_differences(data: dict, ceiling: float) ->
         assert np.linalg.norm(jac @ v - fd) < ceiling * np.linalg.norm(fd)
 
 
+def test_the_exact_jacobian_where_the_stations_fold_back() -> None:
+    """The soft tube (E = 5 kPa) at Δp = 3 kPa, near the end of its open branch: its rear
+    flank overhangs, so that the last stations' x decreases (by up to 0.17 mm). The exact
+    Jacobian (the continuation's, with ``∂p/∂s`` by central differences in the station
+    positions) is still formed there, and matches central differences of the response."""
+    c = af.build_case(config_from_dict({**COARSE, "material": {"youngs_modulus_Pa": 5e3},
+                                        "coupling": {"operator": "compliance"}}))
+    wall = c.wall
+    assert isinstance(wall, ExactFEWall)
+    dp = 3000.0
+    z = c.solve(dp).state_m
+    assert np.min(np.diff(wall.channel(z).x_m)) < -1e-5
+    jac = wall.response_jacobian(c.fluid, z, dp, 0.0, exact=True)
+    assert jac is not None
+
+    def resp(state: np.ndarray) -> np.ndarray:
+        return wall.response(c.fluid.solve(wall.channel(state), dp, 0.0), state)
+
+    for v in (z / np.linalg.norm(z),
+              np.random.default_rng(1).standard_normal(z.size) / np.sqrt(z.size)):
+        eps = 1e-4 * np.linalg.norm(z)
+        fd = (resp(z + eps * v) - resp(z - eps * v)) / (2 * eps)
+        assert np.linalg.norm(jac @ v - fd) < 1e-6 * np.linalg.norm(fd)  # measured 1.5e-9, 8e-8
+
+
 def test_a_flat_polyline_wall_gives_the_flat_walls_gaps(case: af.Case) -> None:
     """The closest-point opposite wall (the palate's) on a straight line y = H: the same gaps
     and constriction as the flat wall, also deformed (its bounded search on each edge finds

@@ -263,15 +263,17 @@ def finite_difference_streamwise_jacobian(
 ) -> FloatArray:
     """``∂p_i/∂x_j`` (Pa/m) at fixed gaps, by central differences: the pressure's dependence on
     where the stations are, for walls whose stations move (one pair of solves per station;
-    the step is ``relative_step`` of the shorter neighbouring interval, so the stations stay
-    ordered)."""
+    the step is ``relative_step`` of the shorter neighbouring interval, so the stations keep
+    their order). The perturbed channels are built as the channel was, unchecked: the
+    stations of an exact-geometry wall may fold back where the deformed surface overhangs
+    (the soft in-vitro tube's rear flank at Δp ≈ 3 kPa), where their ``x`` decreases."""
     x = channel.x_m
-    gaps = np.diff(x)
+    gaps = np.abs(np.diff(x))
     near = np.minimum(np.concatenate([[gaps[0]], gaps]), np.concatenate([gaps, [gaps[-1]]]))
 
     def moved(xs: FloatArray) -> Channel:
-        return Channel(xs, channel.h_m, channel.width_m, channel.inlet_height_m,
-                       channel.lower_wall_m)
+        return Channel.unchecked(xs, channel.h_m, channel.width_m, channel.inlet_height_m,
+                                 channel.lower_wall_m)
 
     return _central_differences(model, x, relative_step * near, moved,
                                 pressure_drop_Pa, outlet_pressure_Pa)

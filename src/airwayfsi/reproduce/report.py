@@ -256,7 +256,7 @@ def setup_numbers(setup: SetupAsBuilt | None) -> dict[str, Any]:
                              for p, n in setup.pre_pressure],
             "large_deformation_pre_pressure": [[p, None if not np.isfinite(n) else n]
                                                for p, n in setup.large_pre_pressure],
-            "large_deformation_match_Pa": setup.large_match_Pa,
+            "large_deformation_match_Pa": None if setup.large is None else setup.match_Pa,
             "large_deformation_effective_modulus_Pa": setup.large_effective_modulus_Pa,
             "variants": [{"label": v.label, "pressure_drops_Pa": v.pressure_drops_Pa.tolist(),
                           "narrowing": [None if not np.isfinite(n) else float(n)
@@ -332,11 +332,11 @@ def setup_section(setup: SetupAsBuilt | None, table1_Pa: float) -> list[str]:
                 "flattening a ring loses, whereas a ring that holds its deformed area cannot "
                 "flatten without stretching its hoop, and the water's pressure rises above "
                 "the air's.")
-        if setup.large_effective_modulus_Pa is not None and setup.large_match_Pa is not None:
+        if setup.large_effective_modulus_Pa is not None:
             e0 = setup.solid_modulus_Pa
             lines.append(
                 f"- The solid cylinder matches the large-deformation shell at "
-                f"Δp = {setup.large_match_Pa:g} Pa ({_pct(large.at(setup.large_match_Pa))}) "
+                f"Δp = {setup.match_Pa:g} Pa ({_pct(large.at(setup.match_Pa))}) "
                 f"with E = {setup.large_effective_modulus_Pa:.3g} Pa, "
                 f"{e0 / setup.large_effective_modulus_Pa:.3g} times softer than the latex's "
                 f"{e0:g} Pa.")

@@ -35,7 +35,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..cases import Case, build_case
-from ..config import config_from_dict
+from ..config import ShellConfig, config_from_dict
+from ..coupling import CoupledSolution
 from ..errors import AirwayFSIError
 
 #: The thick shell's mesh: three cells through its 2 mm wall, 0.2 mm at the constriction.
@@ -98,11 +99,9 @@ class SetupAsBuilt:
         The thin shell of large-deformation latex (also in ``variants``); None if not run.
     large_pre_pressure : list of (float, float)
         As ``pre_pressure``, for the large-deformation thin shell.
-    large_match_Pa : float or None
-        The Δp (Pa, ``match_Pa``) at which ``large_effective_modulus_Pa`` is matched.
     large_effective_modulus_Pa : float or None
         The solid cylinder's E giving the large-deformation shell's narrowing at
-        ``large_match_Pa``; None when that shell is not open there.
+        ``match_Pa``; None when that shell is not open there.
     """
 
     variants: list[SetupVariant]
@@ -113,29 +112,34 @@ class SetupAsBuilt:
     solid_modulus_Pa: float
     large: SetupVariant | None = None
     large_pre_pressure: list[tuple[float, float]] = field(default_factory=list)
-    large_match_Pa: float | None = None
     large_effective_modulus_Pa: float | None = None
 
 
-def _narrowing_of(case: Case, dp: float) -> float:
-    sol = case.solve(dp)
+def _narrowing(sol: CoupledSolution) -> float:
     return float(1.0 - sol.constriction_height_m / sol.constriction_height_rest_m)
 
 
+def _narrowing_of(case: Case, dp: float) -> float:
+    return _narrowing(case.solve(dp))
+
+
 def _variant(label: str, build: Callable[[], Case], dps: Sequence[float]) -> SetupVariant:
-    """Each Δp in increasing order; the first that has no open state ends the branch (the
-    larger ones are not tried: they are further into collapse)."""
+    """Each Δp in increasing order, each state started from the last; the first that has no
+    open state ends the branch (the larger ones are not tried: they are further into
+    collapse)."""
     t0 = time.perf_counter()
     case = build()
     out: list[float] = []
     outcomes: list[str] = []
+    last: CoupledSolution | None = None
     for dp in dps:
         if outcomes and outcomes[-1] != "converged":
             out.append(float("nan"))
             outcomes.append("not tried (beyond the end of the open branch)")
             continue
         try:
-            out.append(_narrowing_of(case, float(dp)))
+            last = case.solve(float(dp), None if last is None else last.state_m)
+            out.append(_narrowing(last))
             outcomes.append("converged")
         except AirwayFSIError as err:
             out.append(float("nan"))
@@ -175,9 +179,17 @@ def _effective_modulus(solid: Case, target: float, at_Pa: float) -> float | None
 
 
 def _pre_pressure(p0s: Sequence[float], match_Pa: float, material: dict[str, Any],
-                  progress: Callable[[str], None], what: str) -> list[tuple[float, float]]:
+                  progress: Callable[[str], None], what: str,
+                  variant: SetupVariant) -> list[tuple[float, float]]:
+    """The narrowing at ``match_Pa`` of the shell sealed at each pre-pressure; at the
+    configured default (sealed at ``ShellConfig().pre_pressure_Pa``) it is ``variant``'s, the
+    same shell's, already computed."""
     pre = []
+    default = ShellConfig().pre_pressure_Pa
     for p0 in p0s:
+        if float(p0) == default:
+            pre.append((float(p0), variant.at(match_Pa)))
+            continue
         progress(f"setup as built: {what} sealed at {p0:g} Pa")
         case = build_case(config_from_dict({"case": "invitro-shell", "material": material,
                                             "shell": {"mesh": "graded",
@@ -233,16 +245,15 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
     if np.isfinite(target):
         progress("setup as built: effective modulus")
         e_eff = _effective_modulus(solid, target, match_Pa)
-    pre = _pre_pressure(pre_pressures_Pa, match_Pa, {}, progress, "thin shell")
+    pre = _pre_pressure(pre_pressures_Pa, match_Pa, {}, progress, "thin shell", thin)
     large_pre: list[tuple[float, float]] = []
-    large_e, large_at = None, None
+    large_e = None
     if large is not None:
         large_pre = _pre_pressure(pre_pressures_Pa, match_Pa, {"model": "neo-hookean"},
-                                  progress, "large-deformation thin shell")
-        large_at = match_Pa
-        if np.isfinite(large.at(large_at)):
+                                  progress, "large-deformation thin shell", large)
+        if np.isfinite(large.at(match_Pa)):
             progress("setup as built: effective modulus of the large-deformation shell")
-            large_e = _effective_modulus(solid, large.at(large_at), large_at)
+            large_e = _effective_modulus(solid, large.at(match_Pa), match_Pa)
     return SetupAsBuilt(variants, float(match_Pa), e_eff, pre,
                         float(closing[0]) if closing else None, float(e0), large, large_pre,
-                        large_at, large_e)
+                        large_e)

@@ -924,6 +924,9 @@ def reproduce(
         help="Also answer the fig. 8 question: RNS/P with pressure recovery through the "
              "separated region against the jet and Bernoulli (about a minute per Δp).")]
     = False,
+    parallel: Annotated[bool, typer.Option(
+        help="Run the setup-as-built section in a second process (with two or more CPUs).")]
+    = True,
     force: ForceOption = False,
 ) -> None:
     """Rebuild every result of the paper's section 3 with a report (report.md, report.html).
@@ -938,6 +941,8 @@ def reproduce(
     settings = QUICK if quick else ReproduceSettings()
     if recovery:
         settings = replace(settings, recovery=True)
+    if not parallel:
+        settings = replace(settings, parallel=False)
     t0 = time.perf_counter()
     _check_out(out, [], force)
     with _guard(), console.status("reproducing") as status:

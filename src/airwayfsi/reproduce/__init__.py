@@ -21,17 +21,23 @@ checks each qualitative claim of the paper's sections 3–4 from the computed nu
 ``report.md``, a self-contained ``report.html``, the figures (PNG) and the data behind every
 figure (CSV), plus ``numbers.json`` (the key numbers, for regression tests). Everything is
 deterministic for a given state of the operator cache (a cached compliance operator and a
-direct solve agree to round-off). Progress is reported through a callback.
+direct solve agree to round-off). With ``settings.parallel`` (and two or more CPUs) the
+setup-as-built section runs in a second process from the start, both processes' BLAS on one
+thread (a reduction order of its own: the numbers of one process to 2e-14). Progress is
+reported through a callback.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .. import plotting
 from ..config import config_from_dict
@@ -60,7 +66,7 @@ from .runs import (
     sensitivity,
     solid_model_comparison,
 )
-from .setup import SetupAsBuilt, setup_as_built
+from .setup import SetupAsBuilt, SetupJob, setup_job
 
 __all__ = ["QUICK", "CaseRun", "Claim", "ReproduceSettings", "SolidModelComparison",
            "reproduce"]
@@ -81,44 +87,64 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     base = {"mesh": dict(settings.mesh)} if settings.mesh else {}
+    # the setup-as-built section (a third of the time) in a second process, from the start
+    job_args = (base, settings.setup_pressure_drops_Pa, settings.setup_3d,
+                settings.large_deformation)
+    pending = (_start_setup(job_args) if settings.setup_as_built and settings.parallel
+               else None)
     runs: dict[str, CaseRun] = {}
     skipped: list[str] = []
-    cfg_b = config_from_dict(base)
-    runs["in-vitro, Bernoulli"] = run_case("in-vitro, Bernoulli", cfg_b, settings, say)
-    optional = []
-    if settings.rnsp:
-        optional.append(("in-vitro, RNS/P", {**base, "fluid": {"model": "rnsp"}}))
-    if settings.palate:
-        optional.append(("soft palate, Bernoulli", {"case": "palate"}))
-    for label, data in optional:
-        try:
-            runs[label] = run_case(label, config_from_dict(data), settings, say)
-        except AirwayFSIError as err:  # reported in the report, not hidden
-            skipped.append(f"{label}: failed ({type(err).__name__}: {err})")
-    base_run = runs.get("in-vitro, Bernoulli")
-    sens = sensitivity(cfg_b, settings, say, built=base_run.case if base_run else None)
     solids: list[SolidModelComparison] = []
-    if settings.large_deformation:
-        try:
-            solids = solid_model_comparison(runs, settings, say)
-        except AirwayFSIError as err:
-            skipped.append(f"linear against {settings.large_deformation_model} solid: failed "
-                           f"({type(err).__name__}: {err})")
     apnea_runs: list[ApneaRun] = []
-    if settings.apnea:
-        try:
-            apnea_runs = apnea(runs, settings, say)
-        except AirwayFSIError as err:
-            skipped.append(f"closure and Pcrit: failed ({type(err).__name__}: {err})")
     setup: SetupAsBuilt | None = None
-    if settings.setup_as_built:
-        try:
-            setup = setup_as_built(runs["in-vitro, Bernoulli"].case,
-                                   settings.setup_pressure_drops_Pa,
-                                   include_3d=settings.setup_3d, progress=say,
-                                   include_large=settings.large_deformation)
-        except AirwayFSIError as err:
-            skipped.append(f"the in-vitro setup as built: failed ({type(err).__name__}: {err})")
+    # with the second process running, this one's BLAS on one thread too: the two sections
+    # then share the cores instead of four threads competing for two (RESULTS §12)
+    limits = threadpool_limits(limits=1) if pending is not None else None
+    try:
+        cfg_b = config_from_dict(base)
+        runs["in-vitro, Bernoulli"] = run_case("in-vitro, Bernoulli", cfg_b, settings, say)
+        optional = []
+        if settings.rnsp:
+            optional.append(("in-vitro, RNS/P", {**base, "fluid": {"model": "rnsp"}}))
+        if settings.palate:
+            optional.append(("soft palate, Bernoulli", {"case": "palate"}))
+        for label, data in optional:
+            try:
+                runs[label] = run_case(label, config_from_dict(data), settings, say)
+            except AirwayFSIError as err:  # reported in the report, not hidden
+                skipped.append(f"{label}: failed ({type(err).__name__}: {err})")
+        base_run = runs.get("in-vitro, Bernoulli")
+        sens = sensitivity(cfg_b, settings, say, built=base_run.case if base_run else None)
+        if settings.large_deformation:
+            try:
+                solids = solid_model_comparison(runs, settings, say)
+            except AirwayFSIError as err:
+                skipped.append(f"linear against {settings.large_deformation_model} solid: failed "
+                               f"({type(err).__name__}: {err})")
+        if settings.apnea:
+            try:
+                apnea_runs = apnea(runs, settings, say)
+            except AirwayFSIError as err:
+                skipped.append(f"closure and Pcrit: failed ({type(err).__name__}: {err})")
+        if settings.setup_as_built:
+            if pending is not None:
+                say("setup as built: waiting for the second process")
+                job = pending.result()
+                pending = None
+                for at, msg in job.messages:
+                    say(f"{msg} (second process, from {at:.1f} s)")
+            else:
+                job = setup_job(*job_args, progress=say, solid=runs["in-vitro, Bernoulli"].case)
+            setup = job.result
+            if job.error:
+                skipped.append(f"the in-vitro setup as built: failed ({job.error})")
+    except BaseException:  # the second process ends with this one
+        if pending is not None:
+            pending.stop()
+        raise
+    finally:
+        if limits is not None:
+            limits.restore_original_limits()
     recovery_rows: list[RecoveryRow] = []
     if settings.recovery:
         recovery_rows = recovery_comparison(base, settings.recovery_pressure_drops_Pa, say)
@@ -139,6 +165,63 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
         (tmp / "report.md").write_text(md, encoding="utf-8")
         (tmp / "report.html").write_text(to_html(md, tmp, figs), encoding="utf-8")
     return {**numbers, "claims": claims, "skipped": skipped}
+
+
+class _SecondProcess:
+    """:func:`~.setup.setup_job` in a second process (:func:`_start_setup`); ``result()``
+    waits for it and re-raises what it raised; ``stop()`` ends it early."""
+
+    def __init__(self, context: Any, args: tuple[Any, ...]) -> None:
+        self._conn, child = context.Pipe(duplex=False)
+        self._proc = context.Process(target=_run_setup, args=(child, args), daemon=True)
+        self._proc.start()
+        child.close()
+
+    def result(self) -> SetupJob:
+        try:
+            kind, payload = self._conn.recv()
+        except EOFError:
+            self._proc.join()
+            raise RuntimeError("the setup-as-built process ended without a result (exit "
+                               f"code {self._proc.exitcode})") from None
+        finally:
+            self._conn.close()
+        self._proc.join()
+        if kind == "raised":
+            raise payload
+        return payload
+
+    def stop(self) -> None:
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc.join()
+        self._conn.close()
+
+
+def _run_setup(conn: Any, args: tuple[Any, ...]) -> None:
+    try:
+        with threadpool_limits(limits=1):  # each of the two processes on one core
+            job = setup_job(*args)
+        conn.send(("done", job))
+    except BaseException as err:  # sent back to be raised in the caller
+        conn.send(("raised", err))
+    finally:
+        conn.close()
+
+
+def _start_setup(args: tuple[Any, ...]) -> _SecondProcess | None:
+    """:func:`~.setup.setup_job` started in a second process, or None where that cannot help
+    or cannot be done (one CPU; a daemonic process, e.g. a Dask worker; a process that
+    cannot be started). Forked where the platform can (no re-import of the caller's
+    script), before this process computes anything."""
+    if (os.cpu_count() or 1) < 2 or multiprocessing.current_process().daemon:
+        return None
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    try:
+        return _SecondProcess(context, args)
+    except (OSError, RuntimeError):
+        return None
 
 
 def _setup_figures(setup: SetupAsBuilt | None, bern: CaseRun,

@@ -63,6 +63,10 @@ class ReproduceSettings:
         The paper's fig. 8 question (:mod:`.recovery`): Bernoulli, RNS/P with the jet and RNS/P
         with recovery through the separated region at these pressure drops (Pa). Off by
         default: a swept recovery solve takes about a minute at 600 Pa.
+    parallel : bool
+        Run the setup-as-built section in a second process while this one runs the rest
+        (where the machine has two or more CPUs and a process can be started; the same
+        numbers either way).
     """
 
     sweep_points: int = 13
@@ -86,6 +90,7 @@ class ReproduceSettings:
     setup_3d: bool = True
     setup_pressure_drops_Pa: tuple[float, ...] = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0,
                                                   600.0)
+    parallel: bool = True
 
 
 #: A smoke test of the whole reproduction (``airwayfsi reproduce --quick``): coarse meshes,

@@ -257,3 +257,38 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
     return SetupAsBuilt(variants, float(match_Pa), e_eff, pre,
                         float(closing[0]) if closing else None, float(e0), large, large_pre,
                         large_e)
+
+
+@dataclass(frozen=True)
+class SetupJob:
+    """What :func:`setup_job` returns: the comparison (None if it failed), why it failed,
+    and its progress messages with the time (s) from the job's start at which each came."""
+
+    result: SetupAsBuilt | None
+    error: str
+    messages: list[tuple[float, str]]
+
+
+def setup_job(base: dict[str, Any], pressure_drops_Pa: Sequence[float], include_3d: bool,
+              include_large: bool, progress: Callable[[str], None] | None = None,
+              solid: Case | None = None) -> SetupJob:
+    """:func:`setup_as_built` for the paper's in-vitro case ``solid``, or built from the
+    configuration ``base`` (a dict, so that the job can run in another process: it returns
+    data only); an :class:`~airwayfsi.errors.AirwayFSIError` is returned as ``error``.
+    ``progress`` gets each message as it comes (in this process)."""
+    t0 = time.perf_counter()
+    messages: list[tuple[float, str]] = []
+
+    def note(msg: str) -> None:
+        messages.append((time.perf_counter() - t0, msg))
+        if progress is not None:
+            progress(msg)
+
+    try:
+        if solid is None:
+            solid = build_case(config_from_dict(base))
+        result = setup_as_built(solid, pressure_drops_Pa, include_3d=include_3d, progress=note,
+                                include_large=include_large)
+    except AirwayFSIError as err:
+        return SetupJob(None, f"{type(err).__name__}: {err}", messages)
+    return SetupJob(result, "", messages)

@@ -185,3 +185,23 @@ def test_the_command_line_reports_a_closed_state(tmp_path: Path) -> None:
     station = np.array([float(r["contact_pressure_Pa"]) for r in rows])
     assert np.max(lam) > 0 and np.max(lam) == pytest.approx(np.max(station), rel=1e-12)
     assert np.count_nonzero(lam) == np.count_nonzero(station)
+
+
+def test_a_solid_that_fails_under_contact_is_named_with_its_iteration() -> None:
+    """A large-deformation solid that reaches no equilibrium inside the contact solve (here
+    its Newton allowed one iteration and no halving) fails the coupled solve as on the path
+    without contact: a ``SolidModelError`` that names the pressure drop and the coupling
+    iteration, its cause the solid's ``LoadStepError``."""
+    from dataclasses import replace
+
+    from airwayfsi.errors import LoadStepError, SolidModelError
+
+    case = af.build_case(config_from_dict({
+        "case": "palate", "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
+        "material": {"model": "neo-hookean"}, "coupling": {"contact": True}}))
+    wall = case.wall
+    wall.newton = replace(wall.newton, max_iterations=1, max_halvings=0)
+    with pytest.raises(SolidModelError, match=r"at Δp = 600 Pa in coupling iteration 1 "
+                       r"\(with contact\): LoadStepError") as info:
+        case.solve(600.0)
+    assert isinstance(info.value.__cause__, LoadStepError)

@@ -40,6 +40,7 @@ import numpy as np
 from .._types import FloatArray
 from ..errors import (
     ClosureError,
+    ContactError,
     ConvergenceError,
     FluidModelError,
     SolidModelError,
@@ -332,7 +333,15 @@ def solve_coupled(
     for k in range(1, settings.max_iterations + 1):
         ch, sol = flow(z, k)
         if contact:
-            z_new, touching = contact_response(wall, sol, z)
+            try:
+                z_new, touching = contact_response(wall, sol, z)
+            except SolidSolveError as err:
+                if isinstance(err, ContactError):  # the contact problem's own failure
+                    raise
+                raise SolidModelError(
+                    f"the solid failed at Δp = {pressure_drop_Pa:.6g} Pa in coupling "
+                    f"iteration {k} (with contact): {type(err).__name__}: {err}",
+                    pressure_drop_Pa, k, residuals) from err
         else:
             z_new = _response(wall, sol, z, pressure_drop_Pa, k, residuals)
         r = z_new - z

@@ -310,9 +310,9 @@ def test_the_end_of_the_open_branch_does_not_depend_on_the_strategy() -> None:
     b = closing_upstream_pressure(case.wall, case.fluid, 0.0, 40.0, 4000.0, settings, aitken,
                                   steps=20)
     # once a state has needed the Newton retry the search goes on with Newton first: Aitken
-    # runs on the 11 states up to the first retry, not on all 47 (each of the 36 after would
-    # spend its 200 iterations before the retry)
-    assert b.evaluations == 47 and len(configured) == 11
+    # runs on the 11 states up to the first retry and on the 12 after it that Newton does not
+    # reach, not on all 47 (each would spend its 200 iterations before the retry)
+    assert b.evaluations == 47 and len(configured) == 23
     newton = closing_upstream_pressure(
         case.wall, case.fluid, 0.0, 40.0, 4000.0, replace(settings, max_iterations=30),
         lambda: NewtonStrategy(), steps=20)

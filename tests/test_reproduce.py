@@ -86,7 +86,10 @@ def test_the_collapse_regime_is_reported_with_the_case_api_numbers(
     pal = rows["soft palate, Bernoulli"]
     assert pal["passive_pcrit_Pa"] == pytest.approx(palate.passive_pcrit().pressure_Pa,
                                                     rel=1e-12)
-    assert pal["clinical_pcrit_Pa"] == pytest.approx(palate.pcrit().pressure_Pa, rel=1e-12)
+    # the velum's open branch ends at a fold, where whether a state converges depends on the
+    # round-off of its compliance operator (computed on one BLAS thread in the reproduction's
+    # parallel run, on the default threads here): −176.93 or −176.85 Pa
+    assert pal["clinical_pcrit_Pa"] == pytest.approx(palate.pcrit().pressure_Pa, abs=0.2)
     assert pal["passive_pcrit_Pa"] < pal["clinical_pcrit_Pa"] < pal["starling_pcrit_Pa"] < 0
     contact = rows["soft palate, Bernoulli, first-order wall with contact"]
     assert contact["reopening_Pa"] < contact["clinical_pcrit_Pa"]

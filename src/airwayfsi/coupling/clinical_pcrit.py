@@ -266,12 +266,11 @@ def _solver(wall: Wall, fluid: FluidModel, settings: CouplingSettings,
     that Newton does not reach either counts as having no steady state.
 
     Once a state has needed the retry, the states after it (the search moves on towards the
-    end, where the contraction is worse) are solved by Newton, and by the configured strategy
-    only when a Newton iterate would cross the opposite wall (the safe iterations step short of
-    it): a state that Newton does not reach has no steady state, as before, without the
-    configured strategy's whole iteration budget spent on it first (on the in-vitro closing
-    search at E = 5 kPa, 20 of its 36 states needed the retry, and their 4000 Aitken
-    iterations were 70 % of its time)."""
+    end, where the contraction is worse) are tried with Newton first and with the configured
+    strategy only when Newton fails: a state that neither reaches has no steady state, as
+    before, without the configured strategy's whole iteration budget spent first on every
+    state that Newton reaches (on the in-vitro closing search at E = 5 kPa, 20 of its 36
+    states needed the retry, and their 4000 Aitken iterations were 70 % of its time)."""
     retry = newton_retry and newton_retry_available(wall, settings)
     newton = replace(settings, max_iterations=NEWTON_RETRY_ITERATIONS)
     newton_first = False
@@ -289,7 +288,7 @@ def _solver(wall: Wall, fluid: FluidModel, settings: CouplingSettings,
         if newton_first:
             try:
                 return by_newton(dp, downstream_Pa, start)
-            except ClosureError:
+            except (ConvergenceError, ClosureError):
                 pass
         strategy = relaxation()
         try:

@@ -244,9 +244,15 @@ def _response(wall: Wall, fluid: FluidSolution, state: FloatArray, pressure_drop
     try:
         return np.asarray(wall.response(fluid, state))
     except SolidSolveError as err:
-        raise SolidModelError(
-            f"the solid failed at Δp = {pressure_drop_Pa:.6g} Pa in coupling iteration {k}: "
-            f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals) from err
+        raise _solid_failure(err, pressure_drop_Pa, k, residuals, "") from err
+
+
+def _solid_failure(err: SolidSolveError, pressure_drop_Pa: float, k: int,
+                   residuals: list[float], how: str) -> SolidModelError:
+    """The :class:`SolidModelError` of a solid that failed in coupling iteration ``k``."""
+    return SolidModelError(
+        f"the solid failed at Δp = {pressure_drop_Pa:.6g} Pa in coupling iteration {k}{how}: "
+        f"{type(err).__name__}: {err}", pressure_drop_Pa, k, residuals)
 
 
 def _relative_change(new: float, old: float | None) -> float:
@@ -338,10 +344,8 @@ def solve_coupled(
             except SolidSolveError as err:
                 if isinstance(err, ContactError):  # the contact problem's own failure
                     raise
-                raise SolidModelError(
-                    f"the solid failed at Δp = {pressure_drop_Pa:.6g} Pa in coupling "
-                    f"iteration {k} (with contact): {type(err).__name__}: {err}",
-                    pressure_drop_Pa, k, residuals) from err
+                raise _solid_failure(err, pressure_drop_Pa, k, residuals,
+                                     " (with contact)") from err
         else:
             z_new = _response(wall, sol, z, pressure_drop_Pa, k, residuals)
         r = z_new - z

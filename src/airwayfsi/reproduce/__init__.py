@@ -23,7 +23,9 @@ figure (CSV), plus ``numbers.json`` (the key numbers, for regression tests). Eve
 deterministic for a given state of the operator cache (a cached compliance operator and a
 direct solve agree to round-off). With ``settings.parallel`` (and two or more CPUs) the
 setup-as-built section runs in a second process from the start, both processes' BLAS on one
-thread (a reduction order of its own: the numbers of one process to 2e-14). Progress is
+thread (a reduction order of its own: the numbers of one process to round-off, measured
+1.8e-14, except where a branch ends at a fold: the velum's clinical Pcrit on the exact wall,
+−176.93 or −176.85 Pa with an operator computed on one BLAS thread or two). Progress is
 reported through a callback.
 """
 

@@ -254,13 +254,13 @@ def test_exact_wall_reopening_with_contact() -> None:
 def test_a_start_that_does_not_converge_from_rest_is_approached(palate: af.Case) -> None:
     """With 30 coupling iterations (and no Newton retry) the first-order velum at P_us = 0,
     ps = −600 Pa does not converge from rest (it needs 35); lowering the downstream pressure
-    in 8 steps, each state started from the last, reaches the same state (each step needs at
-    most 27)."""
+    in 8 steps, each state started from the secant through the last two, reaches the same
+    state (each step needs at most 27)."""
     from airwayfsi.coupling.clinical_pcrit import _approach, _solver
 
     few = CouplingSettings(max_iterations=30)
     solve = _solver(palate.wall, palate.fluid, few, palate.relaxation, newton_retry=False)
-    point, sol, used = _approach(solve, 0.0, -600.0)
+    point, sol, used = _approach(solve, palate.wall, few, 0.0, -600.0)
     assert sol is not None and used == 9 and "lowering the downstream" in point.note
     # the search with so few iterations stops where a solve first fails, far above the
     # closure, and says so
@@ -327,17 +327,20 @@ def test_the_end_of_the_open_branch_does_not_depend_on_the_strategy() -> None:
 def test_large_deformation_palate_pcrit() -> None:
     """The neo-Hookean velum (exact geometry), ps = −600 Pa: its start at P_us = 0 is reached
     (by lowering the downstream pressure where it does not converge from rest) and the search
-    runs to closure. Measured: the gap closes continuously at P_us = −228.5 Pa, the Starling
-    fit over its 10 flow-limited points gives −216.1 Pa (r² 0.997; 57 coupled solves; the
-    linear solid on the same wall closes at −176.8 Pa, where its open branch ends)."""
+    runs to closure. Measured: the gap closes continuously at P_us = −228.53 Pa, the Starling
+    fit over its 12 flow-limited points gives −216.82 Pa (r² 0.997; 55 coupled solves; the
+    linear solid on the same wall closes at −176.9 Pa, where its open branch ends). Every
+    branch point carries its downstream slope: with the flow rate held to 1e-12 rather than
+    to the solid's 1e-9 (``flow_rate_tolerance``) two of the slope solves ran out of
+    iterations and the fit had 10 points (−216.10 Pa)."""
     case = af.build_case(config_from_dict({"case": "palate",
                                            "material": {"model": "neo-hookean"}}))
     result = case.pcrit()
     b = result.boundary
     assert b.beyond == "closed" and b.continuous
-    assert -232.0 < result.pressure_Pa < -225.0
+    assert result.pressure_Pa == pytest.approx(-228.53, abs=0.05)
     fit = result.starling
-    assert fit is not None and -222.0 < fit.pcrit_Pa < -210.0
-    assert fit.r_squared > 0.98
-    assert len(fit.upstream_pressures_Pa) >= 8
-    assert result.evaluations <= 70
+    assert fit is not None and fit.pcrit_Pa == pytest.approx(-216.82, abs=0.1)
+    assert fit.r_squared > 0.99
+    assert len(fit.upstream_pressures_Pa) == len(result.branch) == 12
+    assert result.evaluations <= 56

@@ -152,3 +152,60 @@ def test_the_command_line_runs_a_hyperelastic_case(tmp_path: Path) -> None:
     assert r.exit_code == 2
     assert "--continuation needs the wall's Jacobian" in r.output.replace("\n", " ")
     assert not (tmp_path / "sweep").exists()
+
+
+def test_the_flow_rate_tolerance_is_never_below_the_walls_accuracy() -> None:
+    """``flow_rate_tolerance``: the larger of ``coupling.tolerance_flow_rate`` and the wall's
+    ``response_rtol`` (the large-deformation solid's Newton increment tolerance); a wall
+    solved by a direct factorisation keeps the setting."""
+    from airwayfsi.coupling.iteration import CouplingSettings, flow_rate_tolerance
+
+    case = af.build_case(config_from_dict({**COARSE, "material": {"model": "neo-hookean"}}))
+    settings = CouplingSettings()
+    assert case.wall.response_rtol == 1e-9  # type: ignore[attr-defined]
+    assert flow_rate_tolerance(case.wall, settings) == 1e-9
+    assert flow_rate_tolerance(case.wall, CouplingSettings(tolerance_flow_rate=1e-6)) == 1e-6
+    linear = af.build_case(config_from_dict(COARSE))
+    assert flow_rate_tolerance(linear.wall, settings) == 1e-12
+
+
+@pytest.mark.slow
+def test_a_converged_flow_rate_is_held_to_the_solids_accuracy() -> None:
+    """The neo-Hookean wall's response is Newton's to a relative increment of 1e-9, and two
+    responses to nearly the same load differ by that much, the flow rate with them. Held to
+    ``coupling.tolerance_flow_rate = 1e-12`` instead, the velum at P_us = 0 and ps = −300 Pa
+    (reached in steps of 75 Pa, default mesh) needs 54 iterations: from the 15th on, its
+    displacement change sits at 4e-11 to 3e-10 and its flow-rate change at 1e-10 to 8e-10
+    until the solid happens to return its warm start unchanged. Held to the solid's 1e-9 it
+    needs 15 (13, 15, 15, 15 over the four steps), and its flow rates and narrowings equal
+    those with the solid solved to 1e-11 (and the flow rate held to that) within 1.5e-10
+    relative (asserted: 1e-9)."""
+    from dataclasses import replace
+
+    from airwayfsi.cases.base import coupling_settings
+    from airwayfsi.coupling.iteration import solve_coupled
+
+    def states(tight: bool) -> list[af.CoupledSolution]:
+        case = af.build_case(config_from_dict({"case": "palate",
+                                               "material": {"model": "neo-hookean"}}))
+        wall = case.wall
+        assert isinstance(wall, HyperelasticWall)
+        if tight:
+            wall.newton = replace(wall.newton, increment_rtol=1e-11, residual_rtol=1e-12)
+        settings = coupling_settings(case.config.coupling)
+        out: list[af.CoupledSolution] = []
+        z = None
+        for ps in (-75.0, -150.0, -225.0, -300.0):
+            sol = solve_coupled(wall, case.fluid, -ps, ps, settings, case.relaxation(), z)
+            out.append(sol)
+            z = sol.state_m
+        return out
+
+    held = states(False)
+    assert [s.iterations for s in held][-1] <= 20
+    assert sum(s.iterations for s in held) <= 65
+    for s in held:
+        assert s.flow_rate_residuals[-1] < 1e-9
+    for s, ref in zip(held, states(True), strict=True):
+        assert s.fluid.flow_rate_m3_s == pytest.approx(ref.fluid.flow_rate_m3_s, rel=1e-9)
+        assert narrowing(s) == pytest.approx(narrowing(ref), rel=1e-9)

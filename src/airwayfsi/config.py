@@ -201,8 +201,9 @@ class CouplingConfig(_Section):
                               description="(Initial) relaxation factor ω (-).")
     tolerance_displacement: float = Field(1e-9, gt=0, le=1e-3,
                                           description="Relative change of the wall displacement.")
-    tolerance_flow_rate: float = Field(1e-12, gt=0, le=1e-3,
-                                       description="Relative change of the flow rate.")
+    tolerance_flow_rate: float = Field(
+        1e-12, gt=0, le=1e-3, description="Relative change of the flow rate; never below the "
+        "wall's own accuracy (the large-deformation solid's Newton tolerance, 1e-9).")
     max_iterations: int = Field(200, ge=1, le=100000, description="Iteration limit.")
     gap_keep_fraction: float = Field(
         0.5, gt=0, lt=1, description="Safe steps: an iterate or predictor may narrow the "

@@ -64,7 +64,7 @@ import numpy as np
 from .._types import FloatArray
 from ..errors import ClosureError, ContactError, ConvergenceError, PcritError, SolveError
 from ..fluid.base import FluidModel
-from .iteration import CoupledSolution, CouplingSettings, solve_coupled
+from .iteration import CoupledSolution, CouplingSettings, safe_step, solve_coupled
 from .relaxation import NewtonStrategy, Relaxation
 from .walls import Wall
 
@@ -321,29 +321,57 @@ def _attempt(solve: Solver, p: float, ps: float, start: FloatArray | None
     return UpstreamPoint(p, "open", sol.fluid.flow_rate_m3_s, sol.constriction_height_m), sol
 
 
+def _limited(wall: Wall, settings: CouplingSettings, current: FloatArray,
+             proposed: FloatArray) -> FloatArray:
+    """A predicted start: the step from ``current`` limited so that it keeps
+    ``settings.gap_keep_fraction`` of the smallest gap (:func:`safe_step`)."""
+    return safe_step(wall, current, proposed, settings.gap_keep_fraction,
+                     settings.max_step_halvings)[0]
+
+
+def _secant(wall: Wall, settings: CouplingSettings, p: float,
+            last: tuple[float, FloatArray] | None, before: tuple[float, FloatArray] | None
+            ) -> FloatArray | None:
+    """The start of the state at ``P_us = p``: the secant through the last two states
+    ``(P_us, state)`` of a branch, or the last state alone, limited as by :func:`_limited`."""
+    if last is None:
+        return None
+    p1, z1 = last
+    if before is None or before[0] == p1:
+        return z1
+    p0, z0 = before
+    return _limited(wall, settings, z1, z1 + (z1 - z0) * (p - p1) / (p1 - p0))
+
+
 def _shut(sol: CoupledSolution) -> bool:
     """A converged state that carries no flow: in contact, or (with contact) a gap below the
     closure floor, whose channel is closed."""
     return sol.closed or sol.fluid.flow_rate_m3_s == 0.0
 
 
-def _approach(solve: Solver, p: float, ps: float, steps: int = 8
+def _approach(solve: Solver, wall: Wall, settings: CouplingSettings, p: float, ps: float,
+              steps: int = 8, from_rest: bool = True
               ) -> tuple[UpstreamPoint, CoupledSolution | None, int]:
-    """The state at ``P_us = p`` from rest; when that does not converge (e.g. a
-    large-deformation wall started far from its state), reached by lowering the downstream
-    pressure from ``p`` to ``ps`` in ``steps`` equal steps, each state started from the last.
+    """The state at ``P_us = p`` from rest (with ``from_rest``); when that does not converge
+    (e.g. a large-deformation wall started far from its state), or without ``from_rest``,
+    reached by lowering the downstream pressure from ``p`` to ``ps`` in ``steps`` equal
+    steps, each state started from the secant through the last two (:func:`_secant`).
     Returns the point, the solution when open, and the coupled solves used."""
-    point, sol = _attempt(solve, p, ps, None)
-    if sol is not None or point.status != "no steady state":
-        return point, sol, 1
-    count = 1
-    z: FloatArray | None = None
+    count = 0
+    if from_rest:
+        point, sol = _attempt(solve, p, ps, None)
+        if sol is not None or point.status != "no steady state":
+            return point, sol, 1
+        count = 1
+    last: tuple[float, FloatArray] | None = None
+    before: tuple[float, FloatArray] | None = None
     for k in range(1, steps + 1):
         count += 1
-        point, sol = _attempt(solve, p, p - (p - ps) * k / steps, z)
+        ps_k = p - (p - ps) * k / steps
+        point, sol = _attempt(solve, p, ps_k, _secant(wall, settings, ps_k, last, before))
         if sol is None:
             return point, None, count
-        z = sol.state_m
+        before, last = last, (ps_k, sol.state_m)
     assert sol is not None
     return (UpstreamPoint(p, "open", sol.fluid.flow_rate_m3_s, sol.constriction_height_m,
                           note="reached by lowering the downstream pressure"), sol, count)
@@ -605,13 +633,17 @@ def clinical_pcrit(
     if branch_points < 3:
         raise ValueError(f"pcrit.branch_points must be >= 3, got {branch_points!r}")
     solve = _solver(wall, fluid, settings, relaxation, newton_retry)
-    first, sol, count = _approach(solve, start_Pa, ps)
+    # a wall whose response is a nonlinear solve is approached by steps in ps: from rest its
+    # first iterate carries the rigid channel's wall pressure at the whole pressure drop,
+    # which the neo-Hookean velum's load steps do not (ps = −600 Pa: they fail after 9 s)
+    from_rest = not float(getattr(wall, "response_rtol", 0.0)) > 0
+    first, sol, count = _approach(solve, wall, settings, start_Pa, ps, from_rest=from_rest)
     tried = [first]
     p_open = start_Pa
     rise = (highest_Pa - start_Pa) / steps
     while sol is None and rise > 0 and p_open < highest_Pa:
         p_open = min(p_open + rise, highest_Pa)
-        point, sol, used = _approach(solve, p_open, ps)
+        point, sol, used = _approach(solve, wall, settings, p_open, ps, from_rest=from_rest)
         count += used
         tried.append(point)
     if sol is None:
@@ -627,19 +659,32 @@ def clinical_pcrit(
     rest = wall.channel(np.zeros(wall.state_size))
     pressures = np.linspace(p_open, b.pressure_Pa, branch_points + 1)[:-1]
     branch: list[UpstreamPoint] = []
-    z: FloatArray | None = sol.state_m
+    # each state started from the secant through the last two on the branch, each slope solve
+    # from its state plus the last slope solve's change per pascal (both steps limited to keep
+    # coupling.gap_keep_fraction of the gap); the first branch point is the open state found
+    # (benchmarks/RESULTS.md §7c: what this saves on the neo-Hookean velum)
+    last: tuple[float, FloatArray] | None = None
+    before: tuple[float, FloatArray] | None = None
+    per_Pa: FloatArray | None = None
     for p in pressures:
-        count += 1
-        point, s = _attempt(solve, float(p), ps, z)
+        if p == p_open:
+            s: CoupledSolution | None = sol
+        else:
+            count += 1
+            point, s = _attempt(solve, float(p), ps, _secant(wall, settings, p, last, before))
         if s is None:
             branch.append(point)
+            before = None
             continue
+        before, last = last, (float(p), s.state_m)
         z = s.state_m
         dps = slope_step_Pa if slope_step_Pa is not None else 0.01 * (p - ps)
         count += 1
-        lower, s_low = _attempt(solve, float(p), ps - dps, z)
+        start = z if per_Pa is None else _limited(wall, settings, z, z + per_Pa * dps)
+        lower, s_low = _attempt(solve, float(p), ps - dps, start)
         slope = float("nan")
         if s_low is not None:
+            per_Pa = (s_low.state_m - z) / dps
             rigid = fluid.solve(rest, float(p) - (ps - dps), ps - dps).flow_rate_m3_s
             d_rigid = rigid - s.rigid.flow_rate_m3_s
             if d_rigid != 0:

@@ -126,6 +126,13 @@ class HyperelasticWall(DeformedInterface):
         self.contact_stations = np.flatnonzero(~held)
         self._contact_dofs = np.vstack([dx[~held], dy[~held]])
 
+    @property
+    def response_rtol(self) -> float:
+        """Relative accuracy of a response (-): the solid's Newton increment tolerance
+        (``newton.increment_rtol``). A coupled state's flow rate cannot be consistent to less
+        than this (:func:`~airwayfsi.coupling.iteration.flow_rate_tolerance`)."""
+        return float(self.newton.increment_rtol)
+
     # ------------------------------------------------------------------ no compliance operator
 
     @property

@@ -77,7 +77,8 @@ class CouplingSettings:
     tolerance_displacement : float
         Bound on the relative change of the wall displacement ``‖r‖ / ‖d‖`` (dimensionless).
     tolerance_flow_rate : float
-        Bound on the relative change of the flow rate between iterations.
+        Bound on the relative change of the flow rate between iterations; never below the
+        wall's own accuracy (:func:`flow_rate_tolerance`).
     max_iterations : int
         Iterations allowed before :class:`ConvergenceError`.
     absolute_displacement_m : float
@@ -224,6 +225,21 @@ def safe_step(wall: Wall, current: FloatArray, proposed: FloatArray, keep: float
     return current.copy(), 0.0
 
 
+def flow_rate_tolerance(wall: Wall, settings: CouplingSettings) -> float:
+    """The bound on the relative flow-rate change of a converged state (-):
+    ``max(settings.tolerance_flow_rate, wall.response_rtol)``.
+
+    A wall whose response is an iterative solve (the large-deformation solid, Newton to a
+    relative increment ``response_rtol``, 1e-9 by default) moves by that much between two
+    responses to the same load, and the flow rate with it: near the velum's closure by
+    1e-10 to 3e-9 relative, iteration after iteration, once the displacement change is below
+    its 1e-9. A flow rate consistent to 1e-12 is then met only when the solid happens to
+    return its warm start unchanged (on the neo-Hookean palate at ps = −300 Pa after 54
+    iterations instead of 15), or not within the iteration limit. Walls solved by a direct
+    factorisation (``response_rtol`` absent: 0) keep ``settings.tolerance_flow_rate``."""
+    return max(settings.tolerance_flow_rate, float(getattr(wall, "response_rtol", 0.0)))
+
+
 def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,
            outlet_pressure_Pa: float, k: int, residuals: list[float]) -> FluidSolution:
     """``fluid.solve`` with its failures turned into :class:`FluidModelError`."""
@@ -336,6 +352,7 @@ def solve_coupled(
         return ch, _fluid(fluid, ch, pressure_drop_Pa, outlet_pressure_Pa, k, residuals)
 
     touching: WallContact | None = None
+    phi_tol = flow_rate_tolerance(wall, settings)
     for k in range(1, settings.max_iterations + 1):
         ch, sol = flow(z, k)
         if contact:
@@ -358,7 +375,7 @@ def solve_coupled(
             ch_new, final = flow(z_new, k)
             res_phi = _relative_change(final.flow_rate_m3_s, phi)
             phi_residuals.append(res_phi)
-            if res_phi < settings.tolerance_flow_rate:
+            if res_phi < phi_tol:
                 x_c, h_c = wall.constriction(z_new)
                 return CoupledSolution(
                     pressure_drop_Pa=float(pressure_drop_Pa), x_m=ch_new.x_m,
@@ -394,6 +411,6 @@ def solve_coupled(
         f"coupling did not converge at Δp = {pressure_drop_Pa:.6g} Pa in "
         f"{settings.max_iterations} iterations: relative displacement change {residuals[-1]:.3g} "
         f"(tolerance {settings.tolerance_displacement:.3g}), flow-rate change "
-        f"{phi_residuals[-1]:.3g} (tolerance {settings.tolerance_flow_rate:.3g}); smallest gap "
+        f"{phi_residuals[-1]:.3g} (tolerance {phi_tol:.3g}); smallest gap "
         f"{h_min:.3g} m ({100 * h_min / h_rest_c:.3g} % of the rest constriction height) at "
         f"x = {x_min:.6g} m", pressure_drop_Pa, settings.max_iterations, residuals)

@@ -1,6 +1,7 @@
 """Where the open branch ends: the in-vitro closing search and the large-deformation Pcrit.
 
-Run:  .venv/bin/python benchmarks/bench_closure.py [--repeats 3] [--large]
+Run:  .venv/bin/python benchmarks/bench_closure.py [--repeats 3] [--large
+      [--large-repeats 3] [--baseline]] [--skip-invitro]
 
 Medians, in one process, after meshing, assembly and the compliance operator (each timed case
 is built once), each as a multiple of one steady state of the same case at Table 1 measured
@@ -10,13 +11,19 @@ in the same run:
   20 steps from 1 % of 4000 Pa to 4000 Pa, the end bisected to 1e-3 Pa) at E = 5 kPa — the
   soft tube of the reproduction's collapse section — on its exact and its first-order wall;
 * with ``--large``: the clinical Pcrit of the soft palate with the neo-Hookean solid
-  (``Case.pcrit()``, ps = −600 Pa), once (a search takes minutes).
+  (``Case.pcrit()``, ps = −600 Pa), ``--large-repeats`` times (a search takes a minute),
+  each on a case built anew; with ``--baseline`` alternating with the search as it was
+  before its speed-ups (``previous_search``), the ratio against it.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib
+import statistics
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from _timing import median_time
@@ -24,6 +31,7 @@ from _timing import median_time
 import airwayfsi as af
 from airwayfsi.cases.base import coupling_settings
 from airwayfsi.config import config_from_dict
+from airwayfsi.coupling import HyperelasticWall
 from airwayfsi.coupling.clinical_pcrit import closing_upstream_pressure
 
 
@@ -54,31 +62,62 @@ def invitro(repeats: int) -> None:
               f"{b.gap_before_m * 1e3:.3f} mm; {b.evaluations} solves |")
 
 
-def large() -> None:
-    case, setup = built({"case": "palate", "material": {"model": "neo-hookean"}})
-    t0 = time.perf_counter()
-    case.solve()
-    one = time.perf_counter() - t0
-    case, setup = built({"case": "palate", "material": {"model": "neo-hookean"}})
-    t0 = time.perf_counter()
-    res = case.pcrit()
-    t = time.perf_counter() - t0
-    fit = "no fit" if res.starling is None else f"Starling {res.starling.pcrit_Pa:.2f} Pa"
-    print("\n| clinical Pcrit, neo-Hookean palate | set-up (s) | one steady state (s) | "
-          "Pcrit (s) | ratio | result |")
-    print("|---|---|---|---|---|---|")
-    print(f"| ps = {res.downstream_pressure_Pa:g} Pa | {setup:.2f} | {one:.2f} | {t:.1f} | "
-          f"{t / one:.0f} | {res.pressure_Pa:.2f} Pa ({fit}), {res.evaluations} solves |")
+@contextlib.contextmanager
+def previous_search() -> Iterator[None]:
+    """The large-deformation search as it was before its speed-ups (RESULTS §7c): the flow
+    rate held to 1e-12 whatever the wall's accuracy (so the first state is tried from rest
+    too), and no predictors (each state from the last one)."""
+    cp = importlib.import_module("airwayfsi.coupling.clinical_pcrit")
+    saved = (HyperelasticWall.response_rtol, cp._secant, cp._limited)
+    HyperelasticWall.response_rtol = property(lambda self: 0.0)  # type: ignore[assignment]
+    cp._secant = lambda wall, settings, p, last, before: None if last is None else last[1]
+    cp._limited = lambda wall, settings, current, proposed: current
+    try:
+        yield
+    finally:
+        HyperelasticWall.response_rtol, cp._secant, cp._limited = saved  # type: ignore[misc]
+
+
+def large(repeats: int, baseline: bool) -> None:
+    print("\n| clinical Pcrit, neo-Hookean palate, ps = -600 Pa | set-up (s) | Pcrit (s) | "
+          "× | Pcrit (Pa) | Starling (Pa), points | solves |")
+    print("|---|---|---|---|---|---|---|")
+    variants = [("previous", previous_search), ("now", contextlib.nullcontext)] if baseline \
+        else [("now", contextlib.nullcontext)]
+    times: dict[str, list[float]] = {name: [] for name, _ in variants}
+    rows: dict[str, str] = {}
+    setups: list[float] = []
+    for _ in range(max(1, repeats)):  # the variants alternate, so a slow spell hits both
+        for name, ctx in variants:
+            case, setup = built({"case": "palate", "material": {"model": "neo-hookean"}})
+            setups.append(setup)
+            with ctx():
+                t0 = time.perf_counter()
+                res = case.pcrit()
+                times[name].append(time.perf_counter() - t0)
+            fit = "no fit" if res.starling is None else (
+                f"{res.starling.pcrit_Pa:.2f}, {len(res.starling.upstream_pressures_Pa)}")
+            rows[name] = f"{res.pressure_Pa:.2f} | {fit} | {res.evaluations}"
+    base = statistics.median(times[variants[0][0]])
+    for name, _ in variants:
+        t = statistics.median(times[name])
+        print(f"| {name} | {statistics.median(setups):.2f} | {t:.1f} | {base / t:.2f} | "
+              f"{rows[name]} |")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--large", action="store_true", help="the neo-Hookean palate's Pcrit too")
+    ap.add_argument("--large-repeats", type=int, default=1)
+    ap.add_argument("--baseline", action="store_true",
+                    help="with --large: the search as it was before, alternating")
+    ap.add_argument("--skip-invitro", action="store_true")
     args = ap.parse_args()
-    invitro(args.repeats)
+    if not args.skip_invitro:
+        invitro(args.repeats)
     if args.large:
-        large()
+        large(args.large_repeats, args.baseline)
 
 
 if __name__ == "__main__":

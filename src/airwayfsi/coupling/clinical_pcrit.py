@@ -378,6 +378,9 @@ def _approach(solve: Solver, wall: Wall, settings: CouplingSettings, p: float, p
 
 
 State = Callable[[float, FloatArray | None], tuple[UpstreamPoint, CoupledSolution | None]]
+#: A start for ``P_us`` from the last state of a branch and the one before it (as ``_secant``).
+Predictor = Callable[[float, tuple[float, FloatArray] | None, tuple[float, FloatArray] | None],
+                     FloatArray | None]
 
 
 @dataclass(frozen=True)
@@ -396,11 +399,13 @@ class _BranchEnd:
 
 def _branch_end(state: State, ps: float, start_p: float, start: CoupledSolution,
                 target_Pa: float, steps: int, xtol_Pa: float,
-                measure: Callable[[CoupledSolution], float], small: float
-                ) -> _BranchEnd | CoupledSolution:
+                measure: Callable[[CoupledSolution], float], small: float,
+                predict: Predictor | None = None) -> _BranchEnd | CoupledSolution:
     """The end of the branch that ``state`` accepts (it returns the solution of a state on the
     branch, else None), from ``start`` at ``start_p`` towards ``target_Pa``: march in ``steps``
-    equal steps, each state started from the last; bisect to ``xtol_Pa``; when ``measure``
+    equal steps, each state started from the last or, with ``predict``, from its prediction
+    through the last two (the secant: on the neo-Hookean velum's Pcrit search the march's six
+    states need 159 iterations instead of 243); bisect to ``xtol_Pa``; when ``measure``
     (the gap, the contact force) of the last state on the branch is below ``small``, the
     secant through it and a state a little further back extrapolates it to zero (accepted
     within one march step: the branch ends where the iterations' floor is reached, just short
@@ -408,6 +413,7 @@ def _branch_end(state: State, ps: float, start_p: float, start: CoupledSolution,
     count = 0
     points: list[UpstreamPoint] = []
     last_p, last = start_p, start
+    marched: tuple[float, FloatArray] | None = None  # the march's state before ``last``
     step = (target_Pa - start_p) / steps
     i = 0
     while True:
@@ -417,11 +423,14 @@ def _branch_end(state: State, ps: float, start_p: float, start: CoupledSolution,
             i += 1
             p = start_p + i * step
             count += 1
-            point, sol = state(p, last.state_m)
+            z = last.state_m if predict is None else predict(p, (last_p, last.state_m),
+                                                             marched)
+            point, sol = state(p, z)
             points.append(point)
             if sol is None:
                 bad_p, bad = p, point
                 break
+            marched = (last_p, last.state_m)
             last_p, last = p, sol
         if bad_p is None or bad is None:
             return last
@@ -462,13 +471,14 @@ def _branch_end(state: State, ps: float, start_p: float, start: CoupledSolution,
 
 def _boundary(solve: Solver, ps: float, open_p: float, open_sol: CoupledSolution,
               target_Pa: float, steps: int, xtol_Pa: float, continuous_fraction: float,
-              what: str) -> ClosureBoundary:
+              what: str, predict: Predictor | None = None) -> ClosureBoundary:
     """Where the open states end going from ``open_p`` (open) towards ``target_Pa``; the gap
-    is extrapolated to zero when it closes continuously (:func:`_branch_end`)."""
+    is extrapolated to zero when it closes continuously (:func:`_branch_end`, its march
+    started from ``predict``)."""
     h_rest = open_sol.constriction_height_rest_m
     end = _branch_end(lambda p, z: _attempt(solve, p, ps, z), ps, open_p, open_sol,
                       target_Pa, steps, xtol_Pa, lambda s: s.constriction_height_m,
-                      continuous_fraction * h_rest)
+                      continuous_fraction * h_rest, predict)
     if not isinstance(end, _BranchEnd):
         raise PcritError(
             f"{what}: the airway stays open from P_us = {open_p:.6g} Pa to "
@@ -505,7 +515,8 @@ def closing_upstream_pressure(
         raise PcritError(f"closing pressure: the state at P_us = {start_Pa:.6g} Pa (ps = "
                          f"{downstream_Pa:.6g} Pa) is not open ({point.status}: {point.note})")
     b = _boundary(solve, downstream_Pa, start_Pa, sol, target_Pa, steps, xtol_Pa,
-                  continuous_fraction, "closing pressure")
+                  continuous_fraction, "closing pressure",
+                  lambda p, last, before: _secant(wall, settings, p, last, before))
     return ClosureBoundary(b.pressure_Pa, b.closure_x_m, b.gap_before_m, b.continuous,
                            b.beyond, b.bracket_Pa, (point, *b.points), b.evaluations + 1)
 
@@ -653,7 +664,8 @@ def clinical_pcrit(
             "pcrit.upstream_max_Pa or the downstream pressure")
     # the lowest P_us marched to: a pressure drop of 0.1 % of the open one (P_us → ps)
     target = ps + 1e-3 * (p_open - ps)
-    b = _boundary(solve, ps, p_open, sol, target, steps, xtol_Pa, 0.01, "Pcrit")
+    b = _boundary(solve, ps, p_open, sol, target, steps, xtol_Pa, 0.01, "Pcrit",
+                  lambda p, last, before: _secant(wall, settings, p, last, before))
     count += b.evaluations
     # the branch above Pcrit, with the downstream slopes
     rest = wall.channel(np.zeros(wall.state_size))

@@ -185,3 +185,42 @@ def test_the_neo_hookean_palate_closes_passively_with_the_signorini_conditions()
     contact_force = loads.nodal[free]
     assert np.linalg.norm(r[free]) < 1e-8 * np.linalg.norm(contact_force)
     assert np.max(np.abs(wall._sample(state) - z)) == 0.0
+
+
+def test_the_coupled_neo_hookean_palate_closes_and_its_contact_balances_the_load() -> None:
+    """The coupled steady state with contact of the neo-Hookean velum (coarse palate mesh),
+    tissue pressure 300 Pa, ps = 0: at P_us = Δp = 50 Pa the throat is closed (no flow; at
+    the configured 70 Pa it is open, 1.5e-5 m³/s), reached in 6 coupling iterations
+    (measured; 2.2 s), touching at one station with a contact pressure of 1.2 kPa; the gap
+    there zero to 1e-14 of the rest gap, no penetration, the contact pressure zero where the
+    gap is open, and the solid's equilibrium under the fluid and contact loads balanced to
+    1e-8 of the contact force."""
+    import airwayfsi as af
+    from airwayfsi.config import config_from_dict
+    from airwayfsi.coupling.contact import contact_solid_state
+    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE, HyperelasticWall
+
+    case = af.build_case(config_from_dict({
+        "case": "palate", "material": {"model": "neo-hookean"},
+        "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
+        "fluid": {"tissue_pressure_Pa": 300.0}, "coupling": {"contact": True}}))
+    wall = case.wall
+    assert isinstance(wall, HyperelasticWall)
+    sol = case.solve(50.0)
+    c = sol.contact
+    assert sol.closed and c is not None and sol.fluid.flow_rate_m3_s == 0.0
+    assert sol.iterations <= 10
+    h0 = sol.constriction_height_rest_m
+    tol = CONTACT_GAP_TOLERANCE * h0
+    assert 1 <= int(np.sum(c.active)) <= 3
+    assert np.max(np.abs(sol.gap_m[c.active])) <= tol and np.min(sol.gap_m) >= -tol
+    assert np.all(c.load >= 0) and np.all(c.load[sol.gap_m > tol] == 0)
+    assert 5e2 < float(np.max(c.load)) < 5e3  # measured 1.23 kPa
+    state = contact_solid_state(wall, sol.fluid, sol.state_m, c)
+    loads = state.loads  # type: ignore[attr-defined]
+    r = wall.solid.residual(state, loads)
+    free = np.setdiff1d(np.arange(wall.solid.ndofs_u), wall.solid.dirichlet_dofs)
+    assert np.linalg.norm(r[free]) < 1e-8 * np.linalg.norm(loads.nodal[free])
+    assert np.max(np.abs(wall._sample(state) - sol.state_m)) == 0.0
+    # above the closure the same airway is open and carries flow
+    assert not case.solve(70.0).closed

@@ -343,6 +343,25 @@ def _secant(wall: Wall, settings: CouplingSettings, p: float,
     return _limited(wall, settings, z1, z1 + (z1 - z0) * (p - p1) / (p1 - p0))
 
 
+def _nonlinear(wall: Wall) -> bool:
+    """Whether the wall's response is an iterative nonlinear solve (``response_rtol > 0``: the
+    large-deformation solid), each of its states costing a second where a linear wall's
+    costs milliseconds."""
+    return float(getattr(wall, "response_rtol", 0.0)) > 0
+
+
+def _march_predictor(wall: Wall, settings: CouplingSettings) -> Predictor | None:
+    """The start of a march's states (:func:`_branch_end`): the secant on a nonlinear wall,
+    where it saves a third of the march's iterations (the neo-Hookean velum: 243 → 159); on a
+    linear wall none, the last state: there it saves no measurable time (the in-vitro closing
+    search at E = 5 kPa, 0.82 s either way), and at a fold, where whether a state converges
+    depends on its start, it moved the velum's Pcrit on the exact wall from −176.9 Pa to
+    −178.6 Pa (with two BLAS threads; one: −176.8 Pa)."""
+    if not _nonlinear(wall):
+        return None
+    return lambda p, last, before: _secant(wall, settings, p, last, before)
+
+
 def _shut(sol: CoupledSolution) -> bool:
     """A converged state that carries no flow: in contact, or (with contact) a gap below the
     closure floor, whose channel is closed."""
@@ -515,8 +534,7 @@ def closing_upstream_pressure(
         raise PcritError(f"closing pressure: the state at P_us = {start_Pa:.6g} Pa (ps = "
                          f"{downstream_Pa:.6g} Pa) is not open ({point.status}: {point.note})")
     b = _boundary(solve, downstream_Pa, start_Pa, sol, target_Pa, steps, xtol_Pa,
-                  continuous_fraction, "closing pressure",
-                  lambda p, last, before: _secant(wall, settings, p, last, before))
+                  continuous_fraction, "closing pressure", _march_predictor(wall, settings))
     return ClosureBoundary(b.pressure_Pa, b.closure_x_m, b.gap_before_m, b.continuous,
                            b.beyond, b.bracket_Pa, (point, *b.points), b.evaluations + 1)
 
@@ -647,7 +665,7 @@ def clinical_pcrit(
     # a wall whose response is a nonlinear solve is approached by steps in ps: from rest its
     # first iterate carries the rigid channel's wall pressure at the whole pressure drop,
     # which the neo-Hookean velum's load steps do not (ps = −600 Pa: they fail after 9 s)
-    from_rest = not float(getattr(wall, "response_rtol", 0.0)) > 0
+    from_rest = not _nonlinear(wall)
     first, sol, count = _approach(solve, wall, settings, start_Pa, ps, from_rest=from_rest)
     tried = [first]
     p_open = start_Pa
@@ -665,7 +683,7 @@ def clinical_pcrit(
     # the lowest P_us marched to: a pressure drop of 0.1 % of the open one (P_us → ps)
     target = ps + 1e-3 * (p_open - ps)
     b = _boundary(solve, ps, p_open, sol, target, steps, xtol_Pa, 0.01, "Pcrit",
-                  lambda p, last, before: _secant(wall, settings, p, last, before))
+                  _march_predictor(wall, settings))
     count += b.evaluations
     # the branch above Pcrit, with the downstream slopes
     rest = wall.channel(np.zeros(wall.state_size))

@@ -30,8 +30,8 @@ import numpy as np
 from .._types import FloatArray
 from ..config import Config
 from ..coupling import CoupledSolution, SolidWall, SweepPoint, SweepResult
-from ..coupling.strips import StripSolution, StripWall, solve_strips
-from ..errors import ConfigError, CouplingError
+from ..coupling.strips import StripSolution, StripWall, rigid_strip_flows, solve_strips
+from ..errors import ConfigError, CouplingError, FluidModelError
 from ..geometry import InVitroGeometry, mesh_invitro
 from ..geometry.extrude import extrude_mesh, tube_levels
 from ..geometry.mesh import estimate_triangles
@@ -152,13 +152,12 @@ class Tube3DCase(Case):
     def _rigid_flow_rate(self, dp: float) -> float:
         """The rigid tube's total flow rate (m³/s) at Δp, the sum over the strips at rest
         (NaN if the fluid model fails there)."""
-        w = self.strips
         try:
-            return float(sum(self.fluid.solve(ch, dp, self.config.fluid.outlet_pressure_Pa)
-                             .flow_rate_m3_s
-                             for ch in w.strip_channels(np.zeros(w.state_size))))
-        except (RuntimeError, ValueError, ArithmeticError):
+            flows = rigid_strip_flows(self.strips, self.fluid, dp,
+                                      self.config.fluid.outlet_pressure_Pa)
+        except FluidModelError:
             return float("nan")
+        return float(sum(f.flow_rate_m3_s for f in flows))
 
     def sweep_report(self, result: SweepResult) -> dict[str, Any]:
         """The strips at the last converged Δp (``tube3d``)."""

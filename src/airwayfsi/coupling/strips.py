@@ -269,6 +269,14 @@ def _strip_flows(wall: StripWall, fluid: FluidModel, state: FloatArray, dp: floa
     return out
 
 
+def rigid_strip_flows(wall: StripWall, fluid: FluidModel, dp: float, ps: float
+                      ) -> list[FluidSolution]:
+    """Each strip's flow through the rigid tube (the wall at rest) at ``dp`` (Pa), outlet
+    pressure ``ps`` (Pa); :class:`~airwayfsi.errors.FluidModelError` where the fluid model
+    fails, naming the strip."""
+    return _strip_flows(wall, fluid, np.zeros(wall.state_size), dp, ps, 0, [])
+
+
 def strip_jacobian(wall: StripWall, fluid: FluidModel, state: FloatArray, dp: float,
                    ps: float) -> FloatArray:
     """``∂r/∂d = −C·blockdiag(∂p_j/∂h_j) − I`` (n·m, n·m) of the residual ``r = C p − d``."""

@@ -254,14 +254,17 @@ def test_exact_wall_reopening_with_contact() -> None:
 def test_a_start_that_does_not_converge_from_rest_is_approached(palate: af.Case) -> None:
     """With 30 coupling iterations (and no Newton retry) the first-order velum at P_us = 0,
     ps = −600 Pa does not converge from rest (it needs 35); lowering the downstream pressure
-    in 8 steps, each state started from the secant through the last two, reaches the same
-    state (each step needs at most 27)."""
+    in steps from 75 Pa, doubled after each state that converges and halved after one that
+    does not, each state started from the secant through the last two, reaches the same
+    state: −75, −225, −300, −450, −525 and −600 Pa converge (in at most 28 iterations),
+    −525, −375 and −600 Pa tried on the way do not (measured: 10 solves with the one from
+    rest)."""
     from airwayfsi.coupling.clinical_pcrit import _approach, _solver
 
     few = CouplingSettings(max_iterations=30)
     solve = _solver(palate.wall, palate.fluid, few, palate.relaxation, newton_retry=False)
     point, sol, used = _approach(solve, palate.wall, few, 0.0, -600.0)
-    assert sol is not None and used == 9 and "lowering the downstream" in point.note
+    assert sol is not None and used == 10 and "lowering the downstream" in point.note
     # the search with so few iterations stops where a solve first fails, far above the
     # closure, and says so
     from airwayfsi.io import clinical_pcrit_summary

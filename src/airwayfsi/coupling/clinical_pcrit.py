@@ -333,14 +333,18 @@ def _secant(wall: Wall, settings: CouplingSettings, p: float,
             last: tuple[float, FloatArray] | None, before: tuple[float, FloatArray] | None
             ) -> FloatArray | None:
     """The start of the state at ``P_us = p``: the secant through the last two states
-    ``(P_us, state)`` of a branch, or the last state alone, limited as by :func:`_limited`."""
+    ``(P_us, state)`` of a branch (extrapolated by at most their own distance), or the last
+    state alone, limited as by :func:`_limited`."""
     if last is None:
         return None
     p1, z1 = last
     if before is None or before[0] == p1:
         return z1
     p0, z0 = before
-    return _limited(wall, settings, z1, z1 + (z1 - z0) * (p - p1) / (p1 - p0))
+    # at most one step's change ahead: a step longer than the last (the approach's doubling
+    # steps) is not extrapolated beyond it, where a saturating response would overshoot
+    ratio = min((p - p1) / (p1 - p0), 1.0)
+    return _limited(wall, settings, z1, z1 + (z1 - z0) * ratio)
 
 
 def _nonlinear(wall: Wall) -> bool:
@@ -373,9 +377,12 @@ def _approach(solve: Solver, wall: Wall, settings: CouplingSettings, p: float, p
               ) -> tuple[UpstreamPoint, CoupledSolution | None, int]:
     """The state at ``P_us = p`` from rest (with ``from_rest``); when that does not converge
     (e.g. a large-deformation wall started far from its state), or without ``from_rest``,
-    reached by lowering the downstream pressure from ``p`` to ``ps`` in ``steps`` equal
-    steps, each state started from the secant through the last two (:func:`_secant`).
-    Returns the point, the solution when open, and the coupled solves used."""
+    reached by lowering the downstream pressure from ``p`` to ``ps``, each state started from
+    the secant through the last two (:func:`_secant`), in steps that start at
+    ``(p − ps)/steps``, double after each state that converges and halve after one that does
+    not, down to a quarter of the first (the neo-Hookean velum, ps = −600 Pa: −75, −225, −525,
+    −600 Pa, 10.1 s, where 8 equal steps took 21.3 s). Returns the point, the solution when
+    open, and the coupled solves used."""
     count = 0
     if from_rest:
         point, sol = _attempt(solve, p, ps, None)
@@ -384,13 +391,22 @@ def _approach(solve: Solver, wall: Wall, settings: CouplingSettings, p: float, p
         count = 1
     last: tuple[float, FloatArray] | None = None
     before: tuple[float, FloatArray] | None = None
-    for k in range(1, steps + 1):
+    span = p - ps
+    step = span / steps
+    lowered = 0.0
+    while lowered < span:
+        trial = min(lowered + step, span)
+        ps_k = ps if trial >= span else p - trial
         count += 1
-        ps_k = p - (p - ps) * k / steps
         point, sol = _attempt(solve, p, ps_k, _secant(wall, settings, ps_k, last, before))
         if sol is None:
-            return point, None, count
+            step = 0.5 * (trial - lowered)
+            if point.status != "no steady state" or step < 0.25 * span / steps:
+                return point, None, count
+            continue
+        lowered = trial
         before, last = last, (ps_k, sol.state_m)
+        step *= 2.0
     assert sol is not None
     return (UpstreamPoint(p, "open", sol.fluid.flow_rate_m3_s, sol.constriction_height_m,
                           note="reached by lowering the downstream pressure"), sol, count)

@@ -65,17 +65,36 @@ def invitro(repeats: int) -> None:
 @contextlib.contextmanager
 def previous_search() -> Iterator[None]:
     """The large-deformation search as it was before its speed-ups (RESULTS §7c): the flow
-    rate held to 1e-12 whatever the wall's accuracy (so the first state is tried from rest
-    too), and no predictors (each state from the last one)."""
+    rate held to 1e-12 whatever the wall's accuracy, the first state tried from rest and then
+    approached in 8 equal steps, and no predictors (each state from the last one)."""
     cp = importlib.import_module("airwayfsi.coupling.clinical_pcrit")
-    saved = (HyperelasticWall.response_rtol, cp._secant, cp._limited)
+
+    def approach(solve: Any, wall: Any, settings: Any, p: float, ps: float, steps: int = 8,
+                 from_rest: bool = True) -> Any:
+        # from rest, then 8 equal steps in ps, each from the last state
+        point, sol = cp._attempt(solve, p, ps, None)
+        if sol is not None or point.status != "no steady state":
+            return point, sol, 1
+        count, z = 1, None
+        for k in range(1, steps + 1):
+            count += 1
+            point, sol = cp._attempt(solve, p, p - (p - ps) * k / steps, z)
+            if sol is None:
+                return point, None, count
+            z = sol.state_m
+        return (cp.UpstreamPoint(p, "open", sol.fluid.flow_rate_m3_s,
+                                 sol.constriction_height_m), sol, count)
+
+    saved = (HyperelasticWall.response_rtol, cp._secant, cp._limited, cp._approach)
     HyperelasticWall.response_rtol = property(lambda self: 0.0)  # type: ignore[assignment]
     cp._secant = lambda wall, settings, p, last, before: None if last is None else last[1]
     cp._limited = lambda wall, settings, current, proposed: current
+    cp._approach = approach
     try:
         yield
     finally:
-        HyperelasticWall.response_rtol, cp._secant, cp._limited = saved  # type: ignore[misc]
+        (HyperelasticWall.response_rtol, cp._secant, cp._limited,  # type: ignore[misc]
+         cp._approach) = saved
 
 
 def large(repeats: int, baseline: bool) -> None:

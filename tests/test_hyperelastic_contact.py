@@ -16,6 +16,8 @@ coupled solve (``coupling/hyperelastic_wall.py``, ``coupling/contact.py``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 import skfem
@@ -148,6 +150,21 @@ def test_the_contact_solver_reports_what_it_cannot_do(coarse: Hertz) -> None:
         solve_with_obstacle(coarse.solid, coarse.dofs, gap, 0.0)
 
 
+def velum_under_tissue_pressure() -> tuple[Any, Any]:
+    """The neo-Hookean velum on the coarse palate mesh, tissue pressure 300 Pa, contact on:
+    the case and its wall."""
+    import airwayfsi as af
+    from airwayfsi.config import config_from_dict
+    from airwayfsi.coupling.hyperelastic_wall import HyperelasticWall
+
+    case = af.build_case(config_from_dict({
+        "case": "palate", "material": {"model": "neo-hookean"},
+        "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
+        "fluid": {"tissue_pressure_Pa": 300.0}, "coupling": {"contact": True}}))
+    assert isinstance(case.wall, HyperelasticWall)
+    return case, case.wall
+
+
 def test_the_neo_hookean_palate_closes_passively_with_the_signorini_conditions() -> None:
     """The neo-Hookean velum (coarse palate mesh) under 300 Pa of tissue pressure and no
     intraluminal pressure (above its passive closing pressure): the contact solved inside its
@@ -156,18 +173,11 @@ def test_the_neo_hookean_palate_closes_passively_with_the_signorini_conditions()
     penetration, the station contact pressure ≥ 0 and zero where the gap is open, and the
     equilibrium with the contact forces balanced to 2e-12 (asserted 1e-8); the closed state's
     solid state is that equilibrium."""
-    import airwayfsi as af
-    from airwayfsi.config import config_from_dict
     from airwayfsi.coupling.contact import contact_response, contact_solid_state
-    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE, HyperelasticWall
+    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE
     from airwayfsi.fluid.base import FluidSolution
 
-    case = af.build_case(config_from_dict({
-        "case": "palate", "material": {"model": "neo-hookean"},
-        "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
-        "fluid": {"tissue_pressure_Pa": 300.0}, "coupling": {"contact": True}}))
-    wall = case.wall
-    assert isinstance(wall, HyperelasticWall)
+    case, wall = velum_under_tissue_pressure()
     z0 = np.zeros(wall.state_size)
     x = wall.channel(z0).x_m
     fluid = FluidSolution(x, np.zeros(x.size), 0.0, float(x[0]), 0.0, None, 0.0, "none")
@@ -195,17 +205,10 @@ def test_the_coupled_neo_hookean_palate_closes_and_its_contact_balances_the_load
     there zero to 1e-14 of the rest gap, no penetration, the contact pressure zero where the
     gap is open, and the solid's equilibrium under the fluid and contact loads balanced to
     1e-8 of the contact force."""
-    import airwayfsi as af
-    from airwayfsi.config import config_from_dict
     from airwayfsi.coupling.contact import contact_solid_state
-    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE, HyperelasticWall
+    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE
 
-    case = af.build_case(config_from_dict({
-        "case": "palate", "material": {"model": "neo-hookean"},
-        "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
-        "fluid": {"tissue_pressure_Pa": 300.0}, "coupling": {"contact": True}}))
-    wall = case.wall
-    assert isinstance(wall, HyperelasticWall)
+    case, wall = velum_under_tissue_pressure()
     sol = case.solve(50.0)
     c = sol.contact
     assert sol.closed and c is not None and sol.fluid.flow_rate_m3_s == 0.0

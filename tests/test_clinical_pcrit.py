@@ -329,13 +329,13 @@ def test_the_end_of_the_open_branch_does_not_depend_on_the_strategy() -> None:
 @pytest.mark.slow
 def test_large_deformation_palate_pcrit() -> None:
     """The neo-Hookean velum (exact geometry), ps = −600 Pa: its start at P_us = 0 is reached
-    (by lowering the downstream pressure where it does not converge from rest) and the search
-    runs to closure. Measured: the gap closes continuously at P_us = −228.53 Pa, the Starling
-    fit over its 12 flow-limited points gives −216.82 Pa (r² 0.997; 55 coupled solves; the
-    linear solid on the same wall closes at −176.9 Pa, where its open branch ends). Every
-    branch point carries its downstream slope: with the flow rate held to 1e-12 rather than
-    to the solid's 1e-9 (``flow_rate_tolerance``) two of the slope solves ran out of
-    iterations and the fit had 10 points (−216.10 Pa)."""
+    by lowering the downstream pressure (a nonlinear wall is not tried from rest) and the
+    search runs to closure. Measured: the gap closes continuously at P_us = −228.53 Pa, the
+    Starling fit over its 12 flow-limited points gives −216.82 Pa (r² 0.997; 51 coupled
+    solves, asserted ≤ 56; the linear solid on the same wall closes at −176.9 Pa, where its
+    open branch ends). Every branch point carries its downstream slope: with the flow rate
+    held to 1e-12 rather than to the solid's 1e-9 (``flow_rate_tolerance``) two of the slope
+    solves ran out of iterations and the fit had 10 points (−216.10 Pa)."""
     case = af.build_case(config_from_dict({"case": "palate",
                                            "material": {"model": "neo-hookean"}}))
     result = case.pcrit()

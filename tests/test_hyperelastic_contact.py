@@ -201,7 +201,8 @@ def test_the_coupled_neo_hookean_palate_closes_and_its_contact_balances_the_load
     """The coupled steady state with contact of the neo-Hookean velum (coarse palate mesh),
     tissue pressure 300 Pa, ps = 0: at P_us = Δp = 50 Pa the throat is closed (no flow; at
     the configured 70 Pa it is open, 1.5e-5 m³/s), reached in 6 coupling iterations
-    (measured; 2.2 s), touching at one station with a contact pressure of 1.2 kPa; the gap
+    (measured, 2.2 s; asserted ≤ 10), touching at one station with a contact pressure of
+    1.2 kPa (asserted 0.5–5 kPa); the gap
     there zero to 1e-14 of the rest gap, no penetration, the contact pressure zero where the
     gap is open, and the solid's equilibrium under the fluid and contact loads balanced to
     1e-8 of the contact force."""

@@ -64,7 +64,13 @@ import numpy as np
 from .._types import FloatArray
 from ..errors import ClosureError, ContactError, ConvergenceError, PcritError, SolveError
 from ..fluid.base import FluidModel
-from .iteration import CoupledSolution, CouplingSettings, safe_step, solve_coupled
+from .iteration import (
+    CoupledSolution,
+    CouplingSettings,
+    response_rtol,
+    safe_step,
+    solve_coupled,
+)
 from .relaxation import NewtonStrategy, Relaxation
 from .walls import Wall
 
@@ -348,19 +354,18 @@ def _secant(wall: Wall, settings: CouplingSettings, p: float,
 
 
 def _nonlinear(wall: Wall) -> bool:
-    """Whether the wall's response is an iterative nonlinear solve (``response_rtol > 0``: the
-    large-deformation solid), each of its states costing a second where a linear wall's
-    costs milliseconds."""
-    return float(getattr(wall, "response_rtol", 0.0)) > 0
+    """Whether the wall's response is an iterative nonlinear solve (:func:`response_rtol`
+    above 0: the large-deformation solid), each of its states costing a second where a
+    linear wall's costs milliseconds."""
+    return response_rtol(wall) > 0
 
 
 def _march_predictor(wall: Wall, settings: CouplingSettings) -> Predictor | None:
     """The start of a march's states (:func:`_branch_end`): the secant on a nonlinear wall,
-    where it saves a third of the march's iterations (the neo-Hookean velum: 243 → 159); on a
-    linear wall none, the last state: there it saves no measurable time (the in-vitro closing
-    search at E = 5 kPa, 0.82 s either way), and at a fold, where whether a state converges
-    depends on its start, it moved the velum's Pcrit on the exact wall from −176.9 Pa to
-    −178.6 Pa (with two BLAS threads; one: −176.8 Pa)."""
+    where it saves a third of the march's iterations; on a linear wall none (the last
+    state): there it saves no measurable time, and at a fold, where whether a state
+    converges depends on its start, it moved the velum's Pcrit on the exact wall by 1.7 Pa
+    (benchmarks/RESULTS.md §7c, measured)."""
     if not _nonlinear(wall):
         return None
     return lambda p, last, before: _secant(wall, settings, p, last, before)
@@ -381,8 +386,8 @@ def _approach(solve: Solver, wall: Wall, settings: CouplingSettings, p: float, p
     the secant through the last two (:func:`_secant`), in steps that start at
     ``(p − ps)/steps``, double after each state that converges and halve after one that does
     not, down to a quarter of the first (the neo-Hookean velum, ps = −600 Pa: −75, −225, −525,
-    −600 Pa, 10.1 s, where 8 equal steps took 21.3 s). Returns the point, the solution when
-    open, and the coupled solves used."""
+    −600 Pa, half the time of 8 equal steps; benchmarks/RESULTS.md §7c). Returns the point,
+    the solution when open, and the coupled solves used."""
     count = 0
     if from_rest:
         point, sol = _attempt(solve, p, ps, None)
@@ -439,8 +444,7 @@ def _branch_end(state: State, ps: float, start_p: float, start: CoupledSolution,
     """The end of the branch that ``state`` accepts (it returns the solution of a state on the
     branch, else None), from ``start`` at ``start_p`` towards ``target_Pa``: march in ``steps``
     equal steps, each state started from the last or, with ``predict``, from its prediction
-    through the last two (the secant: on the neo-Hookean velum's Pcrit search the march's six
-    states need 159 iterations instead of 243); bisect to ``xtol_Pa``; when ``measure``
+    through the last two (:func:`_march_predictor`); bisect to ``xtol_Pa``; when ``measure``
     (the gap, the contact force) of the last state on the branch is below ``small``, the
     secant through it and a state a little further back extrapolates it to zero (accepted
     within one march step: the branch ends where the iterations' floor is reached, just short
@@ -702,7 +706,6 @@ def clinical_pcrit(
                   _march_predictor(wall, settings))
     count += b.evaluations
     # the branch above Pcrit, with the downstream slopes
-    rest = wall.channel(np.zeros(wall.state_size))
     pressures = np.linspace(p_open, b.pressure_Pa, branch_points + 1)[:-1]
     branch: list[UpstreamPoint] = []
     # each state started from the secant through the last two on the branch, each slope solve
@@ -727,12 +730,12 @@ def clinical_pcrit(
         dps = slope_step_Pa if slope_step_Pa is not None else 0.01 * (p - ps)
         count += 1
         start = z if per_Pa is None else _limited(wall, settings, z, z + per_Pa * dps)
-        lower, s_low = _attempt(solve, float(p), ps - dps, start)
+        _, s_low = _attempt(solve, float(p), ps - dps, start)
         slope = float("nan")
         if s_low is not None:
             per_Pa = (s_low.state_m - z) / dps
-            rigid = fluid.solve(rest, float(p) - (ps - dps), ps - dps).flow_rate_m3_s
-            d_rigid = rigid - s.rigid.flow_rate_m3_s
+            # the rigid flow at (P_us, ps − dps): the coupled solve's own rigid solution
+            d_rigid = s_low.rigid.flow_rate_m3_s - s.rigid.flow_rate_m3_s
             if d_rigid != 0:
                 slope = (s_low.fluid.flow_rate_m3_s - s.fluid.flow_rate_m3_s) / d_rigid
         branch.append(UpstreamPoint(float(p), "open", s.fluid.flow_rate_m3_s,

@@ -225,19 +225,27 @@ def safe_step(wall: Wall, current: FloatArray, proposed: FloatArray, keep: float
     return current.copy(), 0.0
 
 
+def response_rtol(wall: Wall) -> float:
+    """The relative accuracy of the wall's response (-): its ``response_rtol`` (the
+    large-deformation wall's Newton increment tolerance), 0 for a wall without one (solved by
+    a direct factorisation)."""
+    return float(getattr(wall, "response_rtol", 0.0))
+
+
 def flow_rate_tolerance(wall: Wall, settings: CouplingSettings) -> float:
     """The bound on the relative flow-rate change of a converged state (-):
     ``max(settings.tolerance_flow_rate, wall.response_rtol)``.
 
     A wall whose response is an iterative solve (the large-deformation solid, Newton to a
     relative increment ``response_rtol``, 1e-9 by default) moves by that much between two
-    responses to the same load, and the flow rate with it: near the velum's closure by
-    1e-10 to 3e-9 relative, iteration after iteration, once the displacement change is below
-    its 1e-9. A flow rate consistent to 1e-12 is then met only when the solid happens to
-    return its warm start unchanged (on the neo-Hookean palate at ps = −300 Pa after 54
-    iterations instead of 15), or not within the iteration limit. Walls solved by a direct
+    responses to the same load, and the flow rate with it (measured near the velum's
+    closure: 1e-10 to 3e-9 relative, iteration after iteration, once the displacement change
+    is below its 1e-9). A flow rate consistent to 1e-12 is then met only when the solid
+    happens to return its warm start unchanged, or not within the iteration limit
+    (``tests/test_hyperelastic_wall.py``: the neo-Hookean velum at ps = −300 Pa in at most 20
+    iterations with this bound, measured 15; 54 without it). Walls solved by a direct
     factorisation (``response_rtol`` absent: 0) keep ``settings.tolerance_flow_rate``."""
-    return max(settings.tolerance_flow_rate, float(getattr(wall, "response_rtol", 0.0)))
+    return max(settings.tolerance_flow_rate, response_rtol(wall))
 
 
 def _fluid(fluid: FluidModel, channel: Channel, pressure_drop_Pa: float,

@@ -228,3 +228,65 @@ def test_the_coupled_neo_hookean_palate_closes_and_its_contact_balances_the_load
     assert np.max(np.abs(wall._sample(state) - sol.state_m)) == 0.0
     # above the closure the same airway is open and carries flow
     assert not case.solve(70.0).closed
+
+
+def test_the_monolithic_newton_reaches_the_semismooth_contact(coarse: Hertz) -> None:
+    """The monolithic Newton (displacement, pressure and forces together, an LCP per step)
+    on the Hertz case from rest, handing over at a correction of 1e-6: the same contact as
+    the semi-smooth iteration (the nodes in contact identical, the total force within 1e-10;
+    measured 2e-15 after 3 iterations: Newton's quadratic convergence on a regular problem),
+    and the semi-smooth polish from its state meets the conditions at once (measured 1
+    iteration, asserted ≤ 2)."""
+    from airwayfsi.solid.hyperelastic_contact import _monolithic, _semismooth
+
+    wall = TOP - DELTA
+
+    def gap(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return wall - p[1], np.vstack([np.zeros(p.shape[1]), np.ones(p.shape[1])])
+
+    ref = coarse.neo_hookean()
+    base = np.zeros(coarse.solid.ndofs)
+    state, lam, its = _monolithic(coarse.solid, coarse.dofs, gap, 1e-12 * DELTA, None, base,
+                                  (), None, np.zeros(coarse.dofs.shape[1]))
+    assert its <= 5
+    assert np.array_equal(lam > 0, ref.active)
+    assert float(np.sum(lam)) == pytest.approx(float(np.sum(ref.force_N_m)), rel=1e-10)
+    out = _semismooth(coarse.solid, coarse.dofs, gap, 1e-12 * DELTA, None, 1e-8, 40, base, (),
+                      state, lam)
+    assert out.iterations <= 2
+    check_signorini(out, 1e-12 * DELTA)
+
+
+@pytest.mark.slow
+def test_the_neo_hookean_palate_closes_under_600_pa_of_tissue_pressure() -> None:
+    """Twice the tissue pressure of the tests above: the semi-smooth iteration's equilibrium
+    under trial forces fails on the way (no equilibrium holds the velum off the wall with
+    too few nodes in contact), the monolithic Newton takes over those load steps, and the
+    closed state meets the Signorini conditions with its equilibrium balanced to 1e-8
+    (measured: 6 nodes in contact, peak 3.2 kPa)."""
+    import airwayfsi as af
+    from airwayfsi.config import config_from_dict
+    from airwayfsi.coupling.contact import contact_response, contact_solid_state
+    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE
+    from airwayfsi.fluid.base import FluidSolution
+
+    case = af.build_case(config_from_dict({
+        "case": "palate", "material": {"model": "neo-hookean"},
+        "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
+        "fluid": {"tissue_pressure_Pa": 600.0}, "coupling": {"contact": True}}))
+    wall = case.wall
+    z0 = np.zeros(wall.state_size)
+    x = wall.channel(z0).x_m
+    fluid = FluidSolution(x, np.zeros(x.size), 0.0, float(x[0]), 0.0, None, 0.0, "none")
+    z, c = contact_response(wall, fluid, z0)
+    h = wall.channel(z).h_m
+    tol = CONTACT_GAP_TOLERANCE * float(np.min(wall.h_rest_stations))
+    assert c.closed and 4 <= int(np.sum(c.active)) <= 8
+    assert np.min(h) >= -tol and np.max(np.abs(h[c.active])) <= tol
+    assert np.all(c.load >= 0) and np.all(c.load[h > tol] == 0)
+    assert 2e3 < float(np.max(c.load)) < 5e3  # measured 3.2 kPa
+    state = contact_solid_state(wall, fluid, z, c)
+    loads = state.loads  # type: ignore[attr-defined]
+    r = wall.solid.residual(state, loads)
+    free = np.setdiff1d(np.arange(wall.solid.ndofs_u), wall.solid.dirichlet_dofs)
+    assert np.linalg.norm(r[free]) < 1e-8 * np.linalg.norm(loads.nodal[free])

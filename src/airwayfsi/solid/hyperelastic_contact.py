@@ -26,6 +26,19 @@ equilibrium of ``λ^k`` itself meets the conditions: ``λ ≥ 0`` exactly, the p
 ``max(−h)`` and the gap of the nodes in contact ``max |h_A|`` at most ``gap_tolerance_m``, and
 (for a curved obstacle) the force directions those of the obstacle at the solution to
 ``direction_tolerance``. Nothing is penalised.
+
+**Where an equilibrium under trial forces fails** (there may be none: when a load step presses
+new nodes onto the obstacle, the forces of the nodes already in contact cannot hold the body
+off it, and a soft structure pushed past its limit point has no equilibrium without that
+support), the step goes to a monolithic Newton method on the displacement, the pressure and
+the forces together, each step's contact conditions solved exactly on its linearisation (an
+LCP with ``W = Bᵀ K⁻¹ B``, :func:`_monolithic`): the nodes in contact are held on the obstacle
+inside every step. Once its nodes in contact repeat and its correction is below 1e-6 it hands
+its state and forces to the semi-smooth iteration, whose conditions above are the result's.
+On the Hertz case it converges quadratically (3 iterations to the semi-smooth contact's
+forces within 2e-15); on the neo-Hookean velum under 600–900 Pa of tissue pressure, linearly
+with a ratio of about ½ (a nearly singular constrained tangent at the solution), which is why
+it is a fallback and not the method.
 """
 
 from __future__ import annotations
@@ -37,9 +50,15 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from ..errors import ContactError, SolidSolveError
+from ..errors import ContactError, InvertedElementError, SolidSolveError
 from .contact import solve_lcp
-from .hyperelastic import HyperelasticResult, HyperelasticSolid, NewtonSettings, PressureLoad
+from .hyperelastic import (
+    HyperelasticLoads,
+    HyperelasticResult,
+    HyperelasticSolid,
+    NewtonSettings,
+    PressureLoad,
+)
 
 #: ``points (2, m) → (h (m,) in m, e (2, m) unit directions from the points to the obstacle)``.
 ObstacleGap = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -190,20 +209,24 @@ def solve_with_obstacle(
     lam = np.zeros(m) if force_N_m is None else np.array(force_N_m, dtype=float, copy=True)
     if lam.shape != (m,) or np.any(lam < 0):
         raise ValueError(f"force_N_m must be (m,) = ({m},) and ≥ 0")
-    args = (solid, dofs, gap, gap_tolerance_m, newton, direction_tolerance, max_iterations)
+    args: _Args = (solid, dofs, gap, gap_tolerance_m, newton, direction_tolerance,
+                   max_iterations)
     if initial is not None:
-        return _semismooth(*args, base, tuple(pressures), initial, lam)
+        return _robust(args, base, tuple(pressures), initial, lam)[0]
     t, dt0, level = 0.0, 1.0 / n_steps, 0
     state: HyperelasticResult | None = None
     out: ObstacleContact | None = None
     steps = newton_its = 0
+    quick = False  # after a step that needed the monolithic Newton (:func:`_robust`)
     while t < 1.0:
         t1 = 1.0 if 1.0 - (t + dt0 / 2**level) < 1e-12 else t + dt0 / 2**level
         guess = lam * (t1 / t) if t > 0 else lam
         try:
-            out = _semismooth(*args, t1 * base, tuple(_scaled(p, t1) for p in pressures),
-                              state, guess)
+            out, used = _robust(args, t1 * base, tuple(_scaled(p, t1) for p in pressures),
+                                state, guess, quick)
+            quick = quick or used
         except SolidSolveError:
+            quick = True
             if level >= max_halvings:
                 raise
             level += 1
@@ -214,6 +237,142 @@ def solve_with_obstacle(
         level = max(level - 1, 0)
     assert out is not None
     return replace(out, iterations=steps, newton_iterations=newton_its)
+
+
+#: ``_semismooth``'s settings: solid, node dofs, gap, gap tolerance, Newton settings,
+#: direction tolerance, iterations.
+_Args = tuple[HyperelasticSolid, np.ndarray, ObstacleGap, float, "NewtonSettings | None",
+              float, int]
+
+
+def _robust(args: _Args, base: np.ndarray, pressures: tuple[PressureLoad, ...],
+            initial: HyperelasticResult | None, lam: np.ndarray, quick: bool = False
+            ) -> tuple[ObstacleContact, bool]:
+    """:func:`_semismooth`; where its equilibrium under the trial forces fails (there may be
+    none: the forces of too few nodes cannot hold the body off the obstacle), the monolithic
+    Newton (:func:`_monolithic`) from the same start, whose steps hold the nodes in contact
+    on the obstacle, and :func:`_semismooth` again from its state and forces, to the same
+    conditions. With ``quick`` (a solve whose earlier load step needed it) the first try
+    halves the solid's load step at most twice, so that it fails sooner. Returns the contact
+    and whether the monolithic Newton was used."""
+    solid, dofs, gap, tol, newton, turn, its_max = args
+    first = args
+    if quick:
+        settings = solid.newton if newton is None else newton
+        first = (solid, dofs, gap, tol,
+                 replace(settings, max_halvings=min(2, settings.max_halvings)), turn, its_max)
+    try:
+        return _semismooth(*first, base, pressures, initial, lam), False
+    except ContactError:  # the iteration itself did not converge: reported as it is
+        raise
+    except SolidSolveError as err:  # an equilibrium under trial forces failed
+        failure = err
+    try:
+        state, lam1, its = _monolithic(solid, dofs, gap, tol, newton, base, pressures,
+                                       initial, lam)
+    except SolidSolveError as second:  # the first failure, the fallback's in its notes
+        failure.add_note(f"the monolithic contact Newton from the same start: {second}")
+        raise failure from failure.__cause__
+    out = _semismooth(*args, base, pressures, state, lam1)
+    return replace(out, iterations=out.iterations + its), True
+
+
+def _monolithic(solid: HyperelasticSolid, dofs: np.ndarray, gap: ObstacleGap,
+                gap_tolerance_m: float, newton: NewtonSettings | None, base: np.ndarray,
+                pressures: tuple[PressureLoad, ...], initial: HyperelasticResult | None,
+                lam: np.ndarray, max_iterations: int | None = None,
+                increment_rtol: float = 1e-6
+                ) -> tuple[HyperelasticResult, np.ndarray, int]:
+    r"""Newton's method on the displacement, the pressure and the contact forces together, the
+    contact conditions of each step solved exactly on its linearisation (a sequential LCP):
+    with ``R(x, λ) = f_int − f_ext + B λ`` (``B`` the directions ``e_i`` at the nodes' dofs,
+    ``∂h/∂x = −Bᵀ``) and the tangent ``K`` at the iterate, the step without contact forces
+    ``δx₀ = −K⁻¹ (R − B λ)`` and the new forces ``λ'`` from
+
+    .. math::  h − Bᵀ δx₀ + W λ' \ge 0, \quad λ' \ge 0, \quad λ'ᵀ(h − Bᵀ δx₀ + W λ') = 0,
+               \qquad W = Bᵀ K⁻¹ B,
+
+    then ``δx = δx₀ − K⁻¹ B λ'``. Unlike :func:`_semismooth` no iterate is the equilibrium of
+    trial forces alone, which may not exist (too few nodes in contact to hold the body off
+    the obstacle); the nodes in contact are held on it inside every step. A step that
+    inverts an element is halved. Stops once the nodes in contact repeat and the correction
+    is at most ``increment_rtol`` of the displacement (at most ``max_iterations``, default
+    twice the solid's Newton iterations per load step): it hands over to :func:`_semismooth`,
+    whose conditions are the result's; returns the state (its loads carry the forces), the
+    forces and the iterations."""
+    settings = solid.newton if newton is None else newton
+    if max_iterations is None:
+        max_iterations = 2 * settings.max_iterations
+    nu = solid.ndofs_u
+    x_ref = np.asarray(solid.basis_u.doflocs)[:, dofs[0]]
+    free = np.setdiff1d(np.arange(solid.ndofs), solid.dirichlet_dofs)
+    where = np.full(solid.ndofs, -1, dtype=np.int64)
+    where[free] = np.arange(free.size)
+    x = np.zeros(solid.ndofs)
+    if initial is not None:
+        x[:nu] = np.asarray(initial.displacement)
+        if initial.pressure is not None:
+            x[nu:] = np.asarray(initial.pressure)
+    lam = np.array(lam, dtype=float, copy=True)
+
+    def loads_of(lam_: np.ndarray, e_: np.ndarray) -> HyperelasticLoads:
+        f = base.copy()
+        np.add.at(f, dofs[0], -lam_ * e_[0])
+        np.add.at(f, dofs[1], -lam_ * e_[1])
+        return HyperelasticLoads(nodal=f, pressures=pressures)
+
+    def state_of(x_: np.ndarray, loads: HyperelasticLoads) -> HyperelasticResult:
+        return HyperelasticResult(displacement=x_[:nu].copy(),
+                                  pressure=None if solid.ndofs == nu else x_[nu:].copy(),
+                                  loads=loads)
+
+    active_prev: np.ndarray | None = None
+    inc = np.inf
+    for it in range(1, max_iterations + 1):
+        h, e = gap(x_ref + x[:nu][dofs])
+        loads = loads_of(lam, e)
+        state = state_of(x, loads)
+        R = solid.residual(state, loads)[free]
+        K = sp.csc_matrix(solid.tangent(state, loads)[free][:, free])
+        Bm = np.zeros((free.size, dofs.shape[1]))
+        for a in range(2):
+            ok = where[dofs[a]] >= 0
+            Bm[where[dofs[a][ok]], np.flatnonzero(ok)] += e[a, ok]
+        try:
+            sol = splu(K).solve(np.column_stack([-(R - Bm @ lam), Bm]))
+        except RuntimeError as exc:
+            raise SolidSolveError(f"contact (monolithic Newton): singular tangent in "
+                                  f"iteration {it}: {exc}") from exc
+        dx0, KB = sol[:, 0], sol[:, 1:]
+        W = Bm.T @ KB
+        diag = np.diag(W)
+        cand = np.flatnonzero(diag > 1e-9 * float(np.max(diag)))
+        lcp = solve_lcp(W[np.ix_(cand, cand)], h[cand] - Bm[:, cand].T @ dx0)
+        lam_new = np.zeros_like(lam)
+        lam_new[cand] = lcp.force
+        dx = np.zeros(solid.ndofs)
+        dx[free] = dx0 - KB @ lam_new
+        inc = float(np.linalg.norm(dx[:nu])) / max(float(np.linalg.norm(x[:nu])), 1e-300)
+        alpha = 1.0  # a step that inverts an element is halved
+        for _ in range(settings.max_backtracks + 1):
+            try:
+                solid.check_inversion(state_of(x + alpha * dx, loads))
+                break
+            except InvertedElementError:
+                alpha *= 0.5
+        else:
+            raise SolidSolveError(f"contact (monolithic Newton): every step inverts an element "
+                                  f"in iteration {it}")
+        x = x + alpha * dx
+        lam = lam + alpha * (lam_new - lam)
+        active = lam > 0
+        if (active_prev is not None and np.array_equal(active, active_prev)
+                and inc <= increment_rtol):
+            h, e = gap(x_ref + x[:nu][dofs])
+            return state_of(x, loads_of(lam, e)), lam, it
+        active_prev = active
+    raise SolidSolveError(f"contact (monolithic Newton): not converged after {max_iterations} "
+                          f"iterations (last correction {inc:.3g} relative)")
 
 
 def _semismooth(solid: HyperelasticSolid, dofs: np.ndarray, gap: ObstacleGap,

@@ -150,9 +150,9 @@ def test_the_contact_solver_reports_what_it_cannot_do(coarse: Hertz) -> None:
         solve_with_obstacle(coarse.solid, coarse.dofs, gap, 0.0)
 
 
-def velum_under_tissue_pressure() -> tuple[Any, Any]:
-    """The neo-Hookean velum on the coarse palate mesh, tissue pressure 300 Pa, contact on:
-    the case and its wall."""
+def velum_under_tissue_pressure(tissue_Pa: float = 300.0) -> tuple[Any, Any]:
+    """The neo-Hookean velum on the coarse palate mesh, tissue pressure 300 Pa (default),
+    contact on: the case and its wall."""
     import airwayfsi as af
     from airwayfsi.config import config_from_dict
     from airwayfsi.coupling.hyperelastic_wall import HyperelasticWall
@@ -160,7 +160,7 @@ def velum_under_tissue_pressure() -> tuple[Any, Any]:
     case = af.build_case(config_from_dict({
         "case": "palate", "material": {"model": "neo-hookean"},
         "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
-        "fluid": {"tissue_pressure_Pa": 300.0}, "coupling": {"contact": True}}))
+        "fluid": {"tissue_pressure_Pa": tissue_Pa}, "coupling": {"contact": True}}))
     assert isinstance(case.wall, HyperelasticWall)
     return case, case.wall
 
@@ -173,28 +173,38 @@ def test_the_neo_hookean_palate_closes_passively_with_the_signorini_conditions()
     penetration, the station contact pressure ≥ 0 and zero where the gap is open, and the
     equilibrium with the contact forces balanced to 2e-12 (asserted 1e-8); the closed state's
     solid state is that equilibrium."""
+    _, _, c = closed_passively(300.0)
+    assert 1 <= int(np.sum(c.active)) <= 3 and c.iterations <= 8
+    assert 1e3 < float(np.max(c.load)) < 1e4  # measured 4.6 kPa
+
+
+def closed_passively(tissue_Pa: float) -> tuple[Any, np.ndarray, Any]:
+    """The velum of :func:`velum_under_tissue_pressure` with no intraluminal pressure, its
+    contact solved from rest, checked: closed, no penetration, the gap in contact within the
+    wall's tolerance, the contact pressure ≥ 0 and zero where the gap is open, the solid's
+    equilibrium with the contact forces balanced to 1e-8, its state the one sampled. Returns
+    the wall, the state and the contact."""
     from airwayfsi.coupling.contact import contact_response, contact_solid_state
     from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE
     from airwayfsi.fluid.base import FluidSolution
 
-    case, wall = velum_under_tissue_pressure()
+    _, wall = velum_under_tissue_pressure(tissue_Pa)
     z0 = np.zeros(wall.state_size)
     x = wall.channel(z0).x_m
     fluid = FluidSolution(x, np.zeros(x.size), 0.0, float(x[0]), 0.0, None, 0.0, "none")
     z, c = contact_response(wall, fluid, z0)
     h = wall.channel(z).h_m
     tol = CONTACT_GAP_TOLERANCE * float(np.min(wall.h_rest_stations))
-    assert c.closed and 1 <= int(np.sum(c.active)) <= 3 and c.iterations <= 8
+    assert c.closed
     assert np.min(h) >= -tol and np.max(np.abs(h[c.active])) <= tol
     assert np.all(c.load >= 0) and np.all(c.load[h > tol] == 0)
-    assert 1e3 < float(np.max(c.load)) < 1e4  # measured 4.6 kPa
     state = contact_solid_state(wall, fluid, z, c)
     loads = state.loads  # type: ignore[attr-defined]
     r = wall.solid.residual(state, loads)
     free = np.setdiff1d(np.arange(wall.solid.ndofs_u), wall.solid.dirichlet_dofs)
-    contact_force = loads.nodal[free]
-    assert np.linalg.norm(r[free]) < 1e-8 * np.linalg.norm(contact_force)
+    assert np.linalg.norm(r[free]) < 1e-8 * np.linalg.norm(loads.nodal[free])
     assert np.max(np.abs(wall._sample(state) - z)) == 0.0
+    return wall, z, c
 
 
 def test_the_coupled_neo_hookean_palate_closes_and_its_contact_balances_the_load() -> None:
@@ -264,29 +274,6 @@ def test_the_neo_hookean_palate_closes_under_600_pa_of_tissue_pressure() -> None
     too few nodes in contact), the monolithic Newton takes over those load steps, and the
     closed state meets the Signorini conditions with its equilibrium balanced to 1e-8
     (measured: 6 nodes in contact, peak 3.2 kPa)."""
-    import airwayfsi as af
-    from airwayfsi.config import config_from_dict
-    from airwayfsi.coupling.contact import contact_response, contact_solid_state
-    from airwayfsi.coupling.hyperelastic_wall import CONTACT_GAP_TOLERANCE
-    from airwayfsi.fluid.base import FluidSolution
-
-    case = af.build_case(config_from_dict({
-        "case": "palate", "material": {"model": "neo-hookean"},
-        "mesh": {"size_min_m": 8e-4, "size_max_m": 1.5e-3},
-        "fluid": {"tissue_pressure_Pa": 600.0}, "coupling": {"contact": True}}))
-    wall = case.wall
-    z0 = np.zeros(wall.state_size)
-    x = wall.channel(z0).x_m
-    fluid = FluidSolution(x, np.zeros(x.size), 0.0, float(x[0]), 0.0, None, 0.0, "none")
-    z, c = contact_response(wall, fluid, z0)
-    h = wall.channel(z).h_m
-    tol = CONTACT_GAP_TOLERANCE * float(np.min(wall.h_rest_stations))
-    assert c.closed and 4 <= int(np.sum(c.active)) <= 8
-    assert np.min(h) >= -tol and np.max(np.abs(h[c.active])) <= tol
-    assert np.all(c.load >= 0) and np.all(c.load[h > tol] == 0)
+    _, _, c = closed_passively(600.0)
+    assert 4 <= int(np.sum(c.active)) <= 8
     assert 2e3 < float(np.max(c.load)) < 5e3  # measured 3.2 kPa
-    state = contact_solid_state(wall, fluid, z, c)
-    loads = state.loads  # type: ignore[attr-defined]
-    r = wall.solid.residual(state, loads)
-    free = np.setdiff1d(np.arange(wall.solid.ndofs_u), wall.solid.dirichlet_dofs)
-    assert np.linalg.norm(r[free]) < 1e-8 * np.linalg.norm(loads.nodal[free])

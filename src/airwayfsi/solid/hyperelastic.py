@@ -845,11 +845,13 @@ class _EquilibratedLU:
             return None
         return int(np.count_nonzero(lu.U.diagonal() < 0.0))
 
-    def scaled_solve(self, r: np.ndarray) -> np.ndarray:
-        """``y = (D K D)^{-1} D r`` (so that ``K (D y) = r``)."""
+    def scaled_solve(self, r: np.ndarray, refine: bool = True) -> np.ndarray:
+        """``y = (D K D)^{-1} D r`` (so that ``K (D y) = r``), with one step of iterative
+        refinement unless ``refine`` is false (where the matrix is itself an approximation:
+        a chord step with an earlier tangent, the line search's natural residual)."""
         b = self.d * r
         y = self.lu.solve(b)
-        return y + self.lu.solve(b - self.scaled @ y)
+        return y + self.lu.solve(b - self.scaled @ y) if refine else y
 
     def solve(self, r: np.ndarray) -> np.ndarray:
         """``dx = K^{-1} r``."""
@@ -1516,7 +1518,7 @@ class HyperelasticSolid:
         free = self._free
         nu = self.ndofs_u
         for _ in range(settings.max_chord):
-            y = lu.scaled_solve(-ev.residual[free])
+            y = lu.scaled_solve(-ev.residual[free], refine=False)
             dx = np.zeros(self.ndofs)
             dx[free] = lu.d * y
             inc = _relative_increment(ev.x[:nu], dx[:nu])
@@ -1586,7 +1588,8 @@ class HyperelasticSolid:
                     if settings.line_search == "none" or trial.relative <= tol:
                         break
                     if natural:  # Deuflhard's restricted natural monotonicity test
-                        merit = float(np.linalg.norm(lu.scaled_solve(trial.residual[free])))
+                        merit = float(np.linalg.norm(lu.scaled_solve(trial.residual[free],
+                                                                     refine=False)))
                         if merit <= (1.0 - 0.25 * alpha) * merit0:
                             break
                     elif (float(np.linalg.norm(lu.d * trial.residual[free]))

@@ -65,7 +65,8 @@ class CellAssembly:
         # (nel, nqp, nb, 4): the gradient of each basis function, components iJ flattened
         self.grad = np.ascontiguousarray(grad.reshape(nb, 4, nel, nqp).transpose(2, 3, 0, 1))
         # the same as (nel, nb, nqp·4): the gradient and the stress vector as batched matrix
-        # products (4–10× faster than einsum's generic loop over the shared element index)
+        # products (3.9× and 8.4× faster on the palate mesh than einsum's generic loop over
+        # the shared element index, benchmarks/RESULTS.md §7c)
         self._grad_a = np.ascontiguousarray(self.grad.transpose(0, 2, 1, 3)).reshape(
             nel, nb, nqp * 4)
         # rows (test) and columns (trial) of the local matrices as scikit-fem orders them:

@@ -1426,6 +1426,16 @@ class HyperelasticSolid:
                                        ev.det_F, load_fraction)
         return self._tangent(ev, load_fraction, new, old)
 
+    def residual_and_tangent(self, state: SolidState, loads: HyperelasticLoads,
+                             load_fraction: float = 1.0) -> tuple[np.ndarray, sp.csr_matrix]:
+        """:meth:`residual` and :meth:`tangent` from one evaluation of the state."""
+        new, old = self._group(loads), self._group(HyperelasticLoads())
+        ev = self._evaluate(self._state_vector(state), load_fraction, new, old, 1.0)
+        if isinstance(ev, _Inversion):
+            raise InvertedElementError(self._inversion_message(ev), ev.element, ev.centroid,
+                                       ev.det_F, load_fraction)
+        return ev.residual, self._tangent(ev, load_fraction, new, old)
+
     def tangent_spectrum(self, state: SolidState, loads: HyperelasticLoads,
                          load_fraction: float = 1.0, n_modes: int = 2) -> TangentSpectrum:
         """The ``n_modes`` eigenvalues nearest zero of the pressure-eliminated tangent ``S``

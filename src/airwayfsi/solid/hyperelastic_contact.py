@@ -35,10 +35,14 @@ the forces together, each step's contact conditions solved exactly on its linear
 LCP with ``W = Bᵀ K⁻¹ B``, :func:`_monolithic`): the nodes in contact are held on the obstacle
 inside every step. Once its nodes in contact repeat and its correction is below 1e-6 it hands
 its state and forces to the semi-smooth iteration, whose conditions above are the result's.
-On the Hertz case it converges quadratically (3 iterations to the semi-smooth contact's
-forces within 2e-15); on the neo-Hookean velum under 600–900 Pa of tissue pressure, linearly
-with a ratio of about ½ (a nearly singular constrained tangent at the solution), which is why
-it is a fallback and not the method.
+On the Hertz case it converges quadratically (measured: 3 iterations to the semi-smooth
+contact's forces within 2e-15; the test asserts ≤ 5 and 1e-10); on the neo-Hookean velum
+closed by 600 Pa (the slow test) and 900 Pa (``benchmarks/RESULTS.md`` §7d) of tissue
+pressure, only linearly, the residual about halving per iteration (measured; a nearly
+singular constrained tangent at the solution), which is why it is a fallback and not the
+method. Its success there is fragile: computing the semi-smooth iteration's ``W`` as the
+product ``Bᵀ (K⁻¹ B)`` instead of from its two nonzero rows per column, equal to round-off,
+made the 600 Pa case fail.
 """
 
 from __future__ import annotations
@@ -101,24 +105,35 @@ class ObstacleContact:
         return -self.force_N_m * self.direction
 
 
+def _free_map(solid: HyperelasticSolid) -> tuple[np.ndarray, np.ndarray]:
+    """The unconstrained dofs and, for every dof, its index among them (−1 if constrained)."""
+    free = np.setdiff1d(np.arange(solid.ndofs), solid.dirichlet_dofs)
+    where = np.full(solid.ndofs, -1, dtype=np.int64)
+    where[free] = np.arange(free.size)
+    return free, where
+
+
+def _direction_matrix(where: np.ndarray, dofs: np.ndarray, direction: np.ndarray,
+                      n_free: int) -> np.ndarray:
+    """``B`` (n_free, m): column ``i`` the unit direction ``e_i`` at node ``i``'s free dofs
+    (``where`` maps a dof to its free index, −1 where constrained)."""
+    B = np.zeros((n_free, dofs.shape[1]))
+    for a in range(2):
+        ok = where[dofs[a]] >= 0
+        B[where[dofs[a][ok]], np.flatnonzero(ok)] += direction[a, ok]
+    return B
+
+
 def normal_flexibility(solid: HyperelasticSolid, state: HyperelasticResult, node_dofs: np.ndarray,
                        direction: np.ndarray) -> np.ndarray:
     """``W`` (m, m) in m per N/m: the gap change of node ``j`` per unit force ``−e_i`` on node
     ``i`` at the equilibrium ``state`` (module docstring); constrained dofs do not move."""
     dofs = np.asarray(node_dofs, dtype=np.int64)
-    m = dofs.shape[1]
-    free = np.setdiff1d(np.arange(solid.ndofs), solid.dirichlet_dofs)
-    where = np.full(solid.ndofs, -1, dtype=np.int64)
-    where[free] = np.arange(free.size)
+    free, where = _free_map(solid)
     K = sp.csc_matrix(solid.tangent(state, state.loads)[free][:, free])
-    lu = splu(K)
-    rhs = np.zeros((free.size, m))
-    for a in range(2):
-        ok = where[dofs[a]] >= 0
-        rhs[where[dofs[a][ok]], np.flatnonzero(ok)] += direction[a, ok]
-    sol = lu.solve(rhs)  # (n_free, m): the displacement per unit force along e_i
-    W = np.zeros((m, m))
-    for a in range(2):
+    sol = splu(K).solve(_direction_matrix(where, dofs, direction, free.size))  # K⁻¹ B
+    W = np.zeros((dofs.shape[1],) * 2)
+    for a in range(2):  # Bᵀ K⁻¹ B from its two nonzero rows per column
         ok = where[dofs[a]] >= 0
         W[ok] += direction[a, ok][:, None] * sol[where[dofs[a][ok]]]
     return W
@@ -305,9 +320,7 @@ def _monolithic(solid: HyperelasticSolid, dofs: np.ndarray, gap: ObstacleGap,
         max_iterations = 2 * settings.max_iterations
     nu = solid.ndofs_u
     x_ref = np.asarray(solid.basis_u.doflocs)[:, dofs[0]]
-    free = np.setdiff1d(np.arange(solid.ndofs), solid.dirichlet_dofs)
-    where = np.full(solid.ndofs, -1, dtype=np.int64)
-    where[free] = np.arange(free.size)
+    free, where = _free_map(solid)
     x = np.zeros(solid.ndofs)
     if initial is not None:
         x[:nu] = np.asarray(initial.displacement)
@@ -332,12 +345,9 @@ def _monolithic(solid: HyperelasticSolid, dofs: np.ndarray, gap: ObstacleGap,
         h, e = gap(x_ref + x[:nu][dofs])
         loads = loads_of(lam, e)
         state = state_of(x, loads)
-        R = solid.residual(state, loads)[free]
-        K = sp.csc_matrix(solid.tangent(state, loads)[free][:, free])
-        Bm = np.zeros((free.size, dofs.shape[1]))
-        for a in range(2):
-            ok = where[dofs[a]] >= 0
-            Bm[where[dofs[a][ok]], np.flatnonzero(ok)] += e[a, ok]
+        R_all, K_all = solid.residual_and_tangent(state, loads)
+        R, K = R_all[free], sp.csc_matrix(K_all[free][:, free])
+        Bm = _direction_matrix(where, dofs, e, free.size)
         try:
             sol = splu(K).solve(np.column_stack([-(R - Bm @ lam), Bm]))
         except RuntimeError as exc:
@@ -368,7 +378,7 @@ def _monolithic(solid: HyperelasticSolid, dofs: np.ndarray, gap: ObstacleGap,
         active = lam > 0
         if (active_prev is not None and np.array_equal(active, active_prev)
                 and inc <= increment_rtol):
-            h, e = gap(x_ref + x[:nu][dofs])
+            _, e = gap(x_ref + x[:nu][dofs])
             return state_of(x, loads_of(lam, e)), lam, it
         active_prev = active
     raise SolidSolveError(f"contact (monolithic Newton): not converged after {max_iterations} "

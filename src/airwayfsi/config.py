@@ -245,12 +245,6 @@ class CouplingConfig(_Section):
                              "or 'compliance'")
         return self
 
-    @model_validator(mode="after")
-    def _newton(self) -> CouplingConfig:
-        if self.strategy == "newton" and self.operator == "direct":
-            raise ValueError("strategy 'newton' needs the compliance operator: set operator to "
-                             "'auto' or 'compliance'")
-        return self
 
 
 class StudyConfig(_Section):
@@ -521,6 +515,11 @@ class Tube3DConfig(_Section):
     layers_per_strip: int = Field(2, ge=2, le=16, description="Layers of tetrahedra across "
                                   "each strip (even: the strip's centre line is a mesh level) "
                                   "(-).")
+    body: Literal["solid", "shell"] = Field(
+        "solid", description="solid: the cylinder as one nearly incompressible solid (the "
+        "paper's model); shell: the latex tube of [shell] (thickness, pre-pressure, mesh) "
+        "around its water core, whose volume is conserved (the core closed at both ends by "
+        "the pipe's side walls).")
 
     @model_validator(mode="after")
     def _even(self) -> Tube3DConfig:
@@ -583,6 +582,18 @@ INVITRO3D_DEFAULTS: dict[str, dict[str, Any]] = {
     "wall": {"geometry": "linearised"},
 }
 
+#: Defaults of the 3D latex tube (``tube3d.body = "shell"``) where they differ from
+#: :data:`INVITRO3D_DEFAULTS`: the graded ring (two cells through the 0.3 mm wall, at least
+#: two for any size_max_m, cells along the ring of mesh.size_min_m at the constriction), each
+#: coupled step from the solid's sparse factorisation (a dense compliance on the thin tube's
+#: wetted dofs would cost more than the solves), and Newton–Krylov.
+SHELL3D_DEFAULTS: dict[str, dict[str, Any]] = {
+    "mesh": {"size_min_m": 6.0e-4, "size_max_m": 6.0e-4, "corner_size_m": 0.0},
+    "shell": {"mesh": "graded"},
+    "coupling": {"strategy": "newton", "operator": "direct"},
+    "wall": {"geometry": "linearised"},
+}
+
 
 class Config(_Section):
     """A complete case."""
@@ -616,6 +627,10 @@ class Config(_Section):
             data = dict(data)
             chosen = defaults[str(data["case"])]
             material = data.get("material")
+            tube = data.get("tube3d")
+            if chosen is INVITRO3D_DEFAULTS and isinstance(tube, dict) \
+                    and tube.get("body") == "shell":
+                chosen = SHELL3D_DEFAULTS
             if (chosen is SHELL_DEFAULTS and isinstance(material, dict)
                     and material.get("model", "linear") != "linear"):
                 # Newton needs the linear ring's compliance operator
@@ -626,19 +641,22 @@ class Config(_Section):
                     data[section] = {**values, **given}
         return data
 
-    def _check_shell(self) -> None:
-        """The ring: thinner than the radius, resolved by the mesh, not collapsed by its
-        pre-pressure; no contact with a large-deformation ring."""
+    def _check_ring(self) -> None:
+        """The ring (2D shell or 3D tube): thinner than the radius, resolved by the mesh, not
+        collapsed by its pre-pressure."""
         t, r = self.shell.thickness_m, self.geometry.radius_m
         if t >= r:
             raise ValueError(f"shell.thickness_m = {t:g} m must be below geometry.radius_m = "
                              f"{r:g} m (a shell thicker than the radius)")
-        for name in ("size_max_m", "size_min_m"):
-            size = getattr(self.mesh, name)
-            if size > 0.5 * t * (1.0 + 1e-12):
-                raise ValueError(f"mesh.{name} = {size:g} m is too coarse for shell.thickness_m "
-                                 f"= {t:g} m: at least two elements across the wall need "
-                                 f"mesh.{name} <= {0.5 * t:g} m")
+        # the graded ring has max(2, ceil(t / size_max_m)) cells across by construction; its
+        # size_min_m is the cells' length along the ring
+        if self.shell.mesh == "gmsh":
+            for name in ("size_max_m", "size_min_m"):
+                size = getattr(self.mesh, name)
+                if size > 0.5 * t * (1.0 + 1e-12):
+                    raise ValueError(f"mesh.{name} = {size:g} m is too coarse for "
+                                     f"shell.thickness_m = {t:g} m: at least two elements "
+                                     f"across the wall need mesh.{name} <= {0.5 * t:g} m")
         m = self.material
         p_cr = ring_buckling_pressure_Pa(m.youngs_modulus_Pa, m.poisson_ratio, t, r - 0.5 * t)
         if self.shell.pre_pressure_Pa <= -p_cr:
@@ -647,12 +665,17 @@ class Config(_Section):
                              f"{m.youngs_modulus_Pa:g} Pa buckles at an external pressure "
                              f"p_cr = 3D/R³ = {p_cr:.4g} Pa; shell.pre_pressure_Pa must be "
                              f"> {-p_cr:.4g} Pa")
+
+    def _check_shell(self) -> None:
+        """The 2D ring (:meth:`_check_ring`): the exact-geometry wall; no contact with a
+        large-deformation ring."""
+        self._check_ring()
         if self.wall.geometry != "exact":
             raise ValueError("case = 'invitro-shell' needs wall.geometry = 'exact' (the "
                              "pre-pressure is a load at rest of the exact-geometry wall)")
-        if m.model != "linear" and self.coupling.contact:
+        if self.material.model != "linear" and self.coupling.contact:
             raise ValueError(f"coupling.contact is not implemented for case = 'invitro-shell' "
-                             f"with material.model = {m.model!r} (contact of a large-"
+                             f"with material.model = {self.material.model!r} (contact of a large-"
                              f"deformation ring around its water core)")
 
     def _check_tube3d(self) -> None:
@@ -669,6 +692,8 @@ class Config(_Section):
             raise ValueError("fluid.apply_wall_shear is not implemented for case = 'invitro-3d'")
         if self.coupling.contact:
             raise ValueError("coupling.contact is not implemented for case = 'invitro-3d'")
+        if self.tube3d.body == "shell":
+            self._check_ring()
 
     @model_validator(mode="after")
     def _sweep_mach(self) -> Config:
@@ -683,14 +708,23 @@ class Config(_Section):
                              "[palate]")
         if self.case != "palate" and self.palate != PalateConfig():
             raise ValueError("[palate] applies to case = 'palate' only")
-        if self.case != "invitro-shell" and self.shell != ShellConfig():
-            raise ValueError("[shell] applies to case = 'invitro-shell' only")
+        shelled = self.case == "invitro-shell" or (self.case == "invitro-3d"
+                                                   and self.tube3d.body == "shell")
+        if not shelled and self.shell != ShellConfig():
+            raise ValueError("[shell] applies to case = 'invitro-shell' and to case = "
+                             "'invitro-3d' with tube3d.body = 'shell' only")
         if self.case == "invitro-shell":
             self._check_shell()
         if self.case != "invitro-3d" and self.tube3d != Tube3DConfig():
             raise ValueError("[tube3d] applies to case = 'invitro-3d' only")
         if self.case == "invitro-3d":
             self._check_tube3d()
+        elif self.coupling.strategy == "newton" and self.coupling.operator == "direct":
+            # the 3D tube's strips have a matrix-free Jacobian (Newton–Krylov); the 2D walls'
+            # Newton needs the compliance matrix
+            raise ValueError("coupling: strategy 'newton' needs the compliance operator: set "
+                             "operator to 'auto' or 'compliance' (Newton–Krylov without it is "
+                             "for case = 'invitro-3d')")
         if self.case == "palate" and self.fluid.apply_wall_shear:
             raise ValueError("fluid.apply_wall_shear is implemented for case = 'invitro' only")
         if self.fluid.apply_wall_shear and self.wall.geometry == "exact":

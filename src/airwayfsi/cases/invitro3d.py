@@ -32,13 +32,14 @@ from ..config import Config
 from ..coupling import CoupledSolution, SolidWall, SweepPoint, SweepResult
 from ..coupling.strips import StripSolution, StripWall, rigid_strip_flows, solve_strips
 from ..errors import ConfigError, CouplingError, FluidModelError
-from ..geometry import InVitroGeometry, mesh_invitro
+from ..geometry import InVitroGeometry, InVitroShellGeometry, mesh_invitro
 from ..geometry.extrude import extrude_mesh, tube_levels
 from ..geometry.mesh import estimate_triangles
 from ..io.results import ExtraFiles
-from ..solid import ElasticMaterial, SolidState
+from ..solid import ElasticMaterial, FilledCavitySolid, SolidState
 from ..solid.linear3d import LinearElasticSolid3D
 from .base import Case, check_mesh_budget, coupling_settings, make_cache, make_fluid
+from .invitro_shell import ring_section_mesh
 
 #: The end faces and the cradle: the tube's clamped boundaries.
 CLAMPED = ("clamped", "end_lo", "end_hi")
@@ -80,10 +81,33 @@ class Tube3DCase(Case):
             wall.tissue_pressure_Pa = config.fluid.tissue_pressure_Pa or 0.0
 
     def thickness(self) -> tuple[FloatArray, FloatArray]:
-        """The cross-section's outline and its thickness, the diameter 2R (m)."""
+        """The cross-section's outline and its thickness (m): the diameter 2R, or the latex
+        wall's ``t`` for the shell."""
         r = self.geometry.radius_m
         th = np.linspace(0.0, 2.0 * np.pi, 181)[:-1]
-        return np.vstack([r * np.cos(th), r * (1.0 + np.sin(th))]), np.full(th.size, 2.0 * r)
+        t = (self.config.shell.thickness_m if self.config.tube3d.body == "shell"
+             else 2.0 * r)
+        return np.vstack([r * np.cos(th), r * (1.0 + np.sin(th))]), np.full(th.size, t)
+
+    def water_core(self, state: SolidState) -> dict[str, Any]:
+        """The shell's water core in a solid state: its pressure (Pa, the pre-pressure plus
+        the volume constraint's multiplier), its volume at rest and when sealed (m³), the
+        linearised volume change after sealing that the constraint holds (m³, zero to
+        round-off) and the relative change of the deformed P2 core's volume (second order in
+        |u|/R, the linear model's own error). Empty for the solid tube."""
+        solid = self.solid
+        if not isinstance(solid, FilledCavitySolid):
+            return {}
+        p0 = self.config.shell.pre_pressure_Pa
+        v0 = solid.cavity_volume()
+        sealed = p0 * solid.area_compliance_m2_Pa * self.displacement_scale
+        u = state.displacement
+        deformed = solid.cavity_volume(u)
+        return {"pressure_Pa": p0 + float(state.cavity_pressure_Pa or 0.0),
+                "pre_pressure_Pa": p0, "volume_rest_m3": v0, "volume_sealed_m3": v0 + sealed,
+                "linearised_volume_change_after_sealing_m3": solid.area_change(u) - sealed,
+                "deformed_volume_m3": deformed,
+                "deformed_volume_change_relative": (deformed - v0 - sealed) / v0}
 
     def solve_strips(self, pressure_drop_Pa: float | None = None) -> StripSolution:
         """The strips' coupled steady state at Δp (default the configured one)."""
@@ -207,7 +231,10 @@ class Tube3DCase(Case):
             return {"warnings": []}
         w = self.strips
         u = state.displacement[self.solid.basis_u.nodal_dofs]
-        return {"tube3d": {
+        body = self.config.tube3d.body
+        core = {"water_core": self.water_core(state)} if body == "shell" else {}
+        return {**core, "tube3d": {
+            "body": body, "thickness_m": float(self.thickness()[1][0]),
             "length_m": w.width_m, "n_strips": w.n_strips, "strip_width_m": w.strip_width_m,
             "stations_per_strip": int(w.x_m.size), "supports": list(CLAMPED),
             "max_displacement_m": float(np.max(np.linalg.norm(u, axis=0))),
@@ -231,10 +258,14 @@ class Tube3DCase(Case):
 
 
 def tube_mesh(config: Config) -> tuple[Any, FloatArray, FloatArray]:
-    """The tube's mesh and its strips' edges and centre lines (m)."""
+    """The tube's mesh and its strips' edges and centre lines (m): the cross-section (the
+    solid disk, or the latex ring of ``tube3d.body = "shell"``) extruded."""
     g, m, t = config.geometry, config.mesh, config.tube3d
     geometry = InVitroGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m)
     levels, edges, centres = tube_levels(g.width_m, t.n_strips, t.layers_per_strip)
+    if t.body == "shell":
+        ring = ring_section_mesh(config, shell_geometry(config), 3.0 * (levels.size - 1))
+        return extrude_mesh(ring, levels), edges, centres
     th = np.linspace(0.0, 2.0 * np.pi, 181)[:-1]
     disk = np.vstack([g.radius_m * np.cos(th), g.radius_m * (1.0 + np.sin(th))])
     triangles = estimate_triangles(disk, m.size_min_m, m.size_max_m, (0.0, 2.0 * g.radius_m),
@@ -244,21 +275,35 @@ def tube_mesh(config: Config) -> tuple[Any, FloatArray, FloatArray]:
     return extrude_mesh(section, levels), edges, centres
 
 
-def build_invitro_3d(config: Config) -> Tube3DCase:
-    """Mesh and assemble the tube, build the strips' wall (its compliance when configured)."""
+def shell_geometry(config: Config) -> InVitroShellGeometry:
+    """The latex tube's cross-section (``[geometry]`` and ``shell.thickness_m``)."""
     g = config.geometry
-    geometry = InVitroGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m)
+    return InVitroShellGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m,
+                                thickness_m=config.shell.thickness_m)
+
+
+def build_invitro_3d(config: Config) -> Tube3DCase:
+    """Mesh and assemble the tube (with its water core for ``tube3d.body = "shell"``), build
+    the strips' wall (its compliance when configured)."""
+    g = config.geometry
+    shell = config.tube3d.body == "shell"
+    geometry = shell_geometry(config) if shell else InVitroGeometry(
+        radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m)
     t0 = time.perf_counter()
     mesh, edges, centres = tube_mesh(config)
     t1 = time.perf_counter()
     material = ElasticMaterial(config.material.youngs_modulus_Pa, config.material.poisson_ratio)
-    solid = LinearElasticSolid3D(mesh, material, clamped=list(CLAMPED), lazy=True)
+    base = LinearElasticSolid3D(mesh, material, clamped=list(CLAMPED), lazy=True)
+    solid: LinearElasticSolid3D | FilledCavitySolid = (
+        FilledCavitySolid(base, "cavity") if shell else base)
     t2 = time.perf_counter()
     xf = config.mesh.fluid_extent * geometry.radius_m
     operator: Literal["auto", "direct"] = (
         "direct" if config.coupling.operator == "direct" else "auto")
+    p0 = config.shell.pre_pressure_Pa if shell else 0.0
     wall = StripWall(solid, "wetted", geometry.channel_height_m, geometry.wall_slope, (-xf, xf),
-                     edges, centres, geometry.width_m, geometry.channel_height_m, operator)
+                     edges, centres, geometry.width_m, geometry.channel_height_m, operator,
+                     reference_pressure_Pa=p0, reference_boundaries=["cavity"] if p0 else [])
     wall.tissue_pressure_Pa = config.fluid.tissue_pressure_Pa or 0.0
     case = Tube3DCase(config, geometry, mesh, solid, wall, make_fluid(config.fluid),
                       {"mesh": t1 - t0, "assemble": t2 - t1}, cache=make_cache(config.coupling))

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+import skfem
 
 from .._types import FloatArray
 from ..config import Config
@@ -106,25 +107,37 @@ class InVitroShellCase(Case):
         return {**super().report(solution, state), "water_core": self.water_core(state)}
 
 
-def build_invitro_shell(config: Config) -> InVitroShellCase:
-    """Mesh the ring, assemble the latex, seal the core and build the exact-geometry wall."""
-    g = config.geometry
-    geometry = InVitroShellGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m,
-                                    thickness_m=config.shell.thickness_m)
+def ring_section_mesh(config: Config, geometry: InVitroShellGeometry,
+                      elements_per_triangle: float = 1.0) -> skfem.MeshTri2:
+    """The latex ring's mesh as configured (``shell.mesh``: graded polar grid or gmsh),
+    boundaries ``wetted``, ``clamped`` and ``cavity``; ``mesh.max_elements`` checked for
+    ``elements_per_triangle`` elements per triangle (3 per layer of the extruded 3D tube)
+    before gmsh meshes, after the (cheap) graded grid is built."""
     m = config.mesh
-    ring_area = np.pi * (geometry.radius_m**2 - geometry.inner_radius_m**2)
-    # an upper bound away from the graded corners: the ring in triangles of size_min_m
-    check_mesh_budget(ring_area / (np.sqrt(3.0) / 4.0 * m.size_min_m**2), m)
-    t0 = time.perf_counter()
     if config.shell.mesh == "graded":
         t = geometry.thickness_m
         n_across = max(2, int(np.ceil(t / m.size_max_m - 1e-9)))
         mesh = mesh_ring_graded(geometry, n_across, m.size_min_m,
                                 max(m.size_min_m, config.shell.cell_aspect * t / n_across),
                                 m.refine_distance_m)
-    else:
-        mesh = mesh_ring(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m,
-                         m.corner_size_m, m.corner_grading)
+        check_mesh_budget(mesh.nelements * elements_per_triangle, m)
+        return mesh
+    ring_area = np.pi * (geometry.radius_m**2 - geometry.inner_radius_m**2)
+    # an upper bound away from the graded corners: the ring in triangles of size_min_m
+    triangles = ring_area / (np.sqrt(3.0) / 4.0 * m.size_min_m**2)
+    check_mesh_budget(triangles * elements_per_triangle, m)
+    return mesh_ring(geometry, m.size_min_m, m.size_max_m, m.refine_distance_m,
+                     m.corner_size_m, m.corner_grading)
+
+
+def build_invitro_shell(config: Config) -> InVitroShellCase:
+    """Mesh the ring, assemble the latex, seal the core and build the exact-geometry wall."""
+    g = config.geometry
+    geometry = InVitroShellGeometry(radius_m=g.radius_m, gap_m=g.gap_m, width_m=g.width_m,
+                                    thickness_m=config.shell.thickness_m)
+    m = config.mesh
+    t0 = time.perf_counter()
+    mesh = ring_section_mesh(config, geometry)
     t1 = time.perf_counter()
     xf = m.fluid_extent * geometry.radius_m
     p0 = config.shell.pre_pressure_Pa

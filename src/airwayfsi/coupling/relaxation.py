@@ -12,7 +12,9 @@ judged on the same residual by the caller, so their iteration counts are compara
   columns of the previous solves (e.g. the previous points of a sweep), as in preCICE;
 * :class:`NewtonStrategy` Newton on the reduced system ``r(d) = 0`` with the Jacobian
   ``∂r/∂d = −C ∂p/∂h − I`` supplied by the caller (compliance matrix ``C`` and the fluid
-  model's pressure Jacobian).
+  model's pressure Jacobian), dense, or as a matrix-free operator (Newton–Krylov: each
+  product one solve of the solid, the step from GMRES) where the compliance matrix would
+  cost more than the solves.
 """
 
 from __future__ import annotations
@@ -22,8 +24,13 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from scipy.sparse.linalg import LinearOperator, gmres
 
 from .._types import FloatArray
+
+#: What a strategy may call for the Jacobian ``∂r/∂d``: a dense matrix, or a matrix-free
+#: operator (Newton–Krylov).
+JacobianFn = Callable[[], "FloatArray | LinearOperator"]
 
 
 class Relaxation(Protocol):
@@ -36,7 +43,7 @@ class Relaxation(Protocol):
         ...
 
     def update(self, d: FloatArray, r: FloatArray,
-               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+               jacobian: JacobianFn | None = None) -> FloatArray:
         """Next iterate from the iterate ``d`` and its residual ``r``; returns a new array.
 
         ``jacobian()``, when given, returns ``∂r/∂d`` (n, n) at ``d``; only Newton uses it.
@@ -66,7 +73,7 @@ class ConstantRelaxation:
         """Nothing to adjust: the next step is ω r again."""
 
     def update(self, d: FloatArray, r: FloatArray,
-               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+               jacobian: JacobianFn | None = None) -> FloatArray:
         """Under-relaxed step."""
         return d + self.omega * r
 
@@ -97,7 +104,7 @@ class AitkenRelaxation:
         self._r_prev = None
 
     def update(self, d: FloatArray, r: FloatArray,
-               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+               jacobian: JacobianFn | None = None) -> FloatArray:
         """Aitken-relaxed step."""
         if self._r_prev is not None:
             dr = r - self._r_prev
@@ -169,7 +176,7 @@ class IQNILS:
         return v[: self.max_columns], w[: self.max_columns]
 
     def update(self, d: FloatArray, r: FloatArray,
-               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+               jacobian: JacobianFn | None = None) -> FloatArray:
         """Quasi-Newton step (relaxed step while there is no information yet)."""
         d_tilde = d + r
         if self._prev is not None:
@@ -214,6 +221,11 @@ class NewtonStrategy:
     omega0: float = 0.5
     broyden: bool = False
     name: str = "newton"
+    #: GMRES's relative tolerance for a matrix-free Jacobian (a
+    #: :class:`scipy.sparse.linalg.LinearOperator`); its products are counted in
+    #: ``krylov_products``.
+    krylov_rtol: float = 1e-8
+    krylov_products: int = field(default=0, init=False)
     _jac: FloatArray | None = field(default=None, init=False, repr=False)
     _prev: tuple[FloatArray, FloatArray] | None = field(default=None, init=False, repr=False)
 
@@ -223,14 +235,20 @@ class NewtonStrategy:
         self._prev = None
 
     def update(self, d: FloatArray, r: FloatArray,
-               jacobian: Callable[[], FloatArray] | None = None) -> FloatArray:
+               jacobian: JacobianFn | None = None) -> FloatArray:
         """Newton (or Broyden) step."""
         if jacobian is None:
             return d + self.omega0 * r
         if not self.broyden:
-            return d - np.linalg.solve(jacobian(), r)
+            jac = jacobian()
+            if isinstance(jac, LinearOperator):
+                return d - self._krylov(jac, r)
+            return d - np.linalg.solve(jac, r)
         if self._jac is None:
-            self._jac = np.array(jacobian(), dtype=float)
+            first = jacobian()
+            if isinstance(first, LinearOperator):  # matrix-free: Newton–Krylov, no Broyden
+                return d - self._krylov(first, r)
+            self._jac = np.array(first, dtype=float)
         elif self._prev is not None:
             d_prev, r_prev = self._prev
             dd, dr = d - d_prev, r - r_prev
@@ -243,6 +261,21 @@ class NewtonStrategy:
     def step_taken(self, fraction: float) -> None:
         """Nothing to adjust: Broyden's update uses the iterates really taken (a damped
         Newton step)."""
+
+    def _krylov(self, jac: LinearOperator, r: FloatArray) -> FloatArray:
+        """``J⁻¹ r`` by restarted GMRES (an inexact Newton step: after 200 products without
+        reaching ``krylov_rtol`` the best iterate is the step, which the caller's convergence
+        test judges like any other)."""
+        count = [0]
+
+        def product(v: FloatArray) -> FloatArray:
+            count[0] += 1
+            return np.asarray(jac.matvec(v))
+
+        op = LinearOperator(jac.shape, matvec=product, dtype=float)
+        step, _ = gmres(op, r, rtol=self.krylov_rtol, atol=0.0, restart=50, maxiter=4)
+        self.krylov_products += count[0]
+        return np.asarray(step)
 
 
 STRATEGIES = ("aitken", "constant", "iqn-ils", "newton")

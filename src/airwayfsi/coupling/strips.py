@@ -26,23 +26,24 @@ shortened so that no gap falls below ``gap_keep_fraction`` of the current smalle
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.linalg import LinearOperator
 
 from .._types import FloatArray
 from ..errors import ClosureError, ConvergenceError, FluidModelError
 from ..fluid.base import Channel, FluidModel, FluidSolution
-from ..solid import SolidState
+from ..solid import FilledCavitySolid, SolidState
 from ..solid.linear3d import LinearElasticSolid3D
 from .iteration import CouplingSettings
 from .relaxation import AitkenRelaxation, Relaxation
 from .walls import LinearFEWall, check_operator
 
-__all__ = ["StripSolution", "StripWall", "solve_strips"]
+__all__ = ["StripSolution", "StripWall", "solve_strips", "strip_jacobian_operator"]
 
 
 class StripWall(LinearFEWall):
@@ -50,8 +51,9 @@ class StripWall(LinearFEWall):
 
     Parameters
     ----------
-    solid : LinearElasticSolid3D
-        The tube (assembled; factorised on first use).
+    solid : LinearElasticSolid3D or FilledCavitySolid
+        The tube (assembled; factorised on first use): solid, or a shell around a water core
+        (:class:`~airwayfsi.solid.FilledCavitySolid` on a 3D base).
     boundary : str
         The wetted boundary.
     opposite_wall_y_m : float
@@ -67,6 +69,12 @@ class StripWall(LinearFEWall):
         the width of its band.
     operator : "auto", "compliance" or "direct"
         As :class:`~airwayfsi.coupling.walls.FEWall`.
+    reference_pressure_Pa : float
+        A pressure ``p_ref`` (Pa) on ``reference_boundaries`` at rest (the water core's
+        pre-pressure on a shell's cavity): its gap reduction ``d_ref`` is added to every
+        response, ``d = C (p − p_tissue) + d_ref``.
+    reference_boundaries : sequence of str
+        The boundaries ``p_ref`` loads.
 
     Raises
     ------
@@ -76,11 +84,14 @@ class StripWall(LinearFEWall):
 
     _key_tag = b"airwayfsi-strip-compliance-v1"
 
-    def __init__(self, solid: LinearElasticSolid3D, boundary: str, opposite_wall_y_m: float,
+    def __init__(self, solid: LinearElasticSolid3D | FilledCavitySolid, boundary: str,
+                 opposite_wall_y_m: float,
                  slope: Callable[[FloatArray], FloatArray], x_range_m: tuple[float, float],
                  strip_edges_m: FloatArray, strip_centres_m: FloatArray, width_m: float,
                  inlet_height_m: float,
-                 operator: Literal["auto", "compliance", "direct"] = "auto") -> None:
+                 operator: Literal["auto", "compliance", "direct"] = "auto",
+                 reference_pressure_Pa: float = 0.0,
+                 reference_boundaries: Sequence[str] = ()) -> None:
         check_operator(operator)
         edges = np.asarray(strip_edges_m, dtype=float)
         centres = np.asarray(strip_centres_m, dtype=float)
@@ -126,6 +137,11 @@ class StripWall(LinearFEWall):
         self.sampling = sp.csr_matrix((np.concatenate([np.ones(n), -slopes]), (rows, cols)),
                                       shape=(n, solid.ndofs_u))
         self.load_operator = solid.band_pressure_operator(boundary, self.x_m, edges).tocsc()
+        self.reference_pressure_Pa = float(reference_pressure_Pa)
+        self.reference_load = np.zeros(solid.ndofs)
+        for name in reference_boundaries:
+            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+        self._d_ref: FloatArray | None = None
         self.tissue_pressure_Pa = 0.0
         self.operator = operator
         self.solves = 0
@@ -153,16 +169,46 @@ class StripWall(LinearFEWall):
         return [Channel.unchecked(self.x_m, h[j], self.strip_width_m, self.inlet_height_m)
                 for j in range(self.n_strips)]
 
+    def reference_displacement(self) -> FloatArray:
+        """``d_ref`` (m) (n·m,): the gap reduction of the reference pressure at rest (zero
+        without one; one solve, then kept)."""
+        if self._d_ref is None:
+            if self.reference_pressure_Pa != 0.0 and np.any(self.reference_load):
+                self.solves += 1
+                self._d_ref = np.asarray(self.sampling @ self.solid.solve(
+                    self.reference_pressure_Pa * self.reference_load).displacement)
+            else:
+                self._d_ref = np.zeros(self.state_size)
+        return self._d_ref
+
+    def scale_reference(self, factor: float) -> None:
+        """``d_ref`` times ``factor`` (a copy of the wall whose solid's modulus is divided by
+        it), as a new array."""
+        self._d_ref = np.asarray(self.reference_displacement() * factor)
+
     def displacement(self, pressure_Pa: FloatArray) -> FloatArray:
-        """Stacked gap reduction ``d`` (m) for the stacked wall pressure (Pa) (n·m,)."""
+        """Stacked gap reduction ``d`` (m) for the stacked wall pressure (Pa) (n·m,), the
+        reference pressure's included."""
         if self._compliance is not None:
-            return np.asarray(self._compliance @ pressure_Pa)
+            return np.asarray(self._compliance @ pressure_Pa + self.reference_displacement())
         return np.asarray(self.sampling @ self.state(pressure_Pa).displacement)
 
-    def state(self, pressure_Pa: FloatArray) -> SolidState:
-        """The solid state under the stacked wall pressure (Pa)."""
+    def linear_response(self, pressure_Pa: FloatArray) -> FloatArray:
+        """``C p`` (m) (n·m,) without the reference pressure: the derivative of
+        :meth:`displacement` (one solve without the compliance matrix)."""
+        if self._compliance is not None:
+            return np.asarray(self._compliance @ pressure_Pa)
         self.solves += 1
-        return self.solid.solve(self.load_operator @ np.asarray(pressure_Pa))
+        return np.asarray(self.sampling @ self.solid.solve(
+            self.load_operator @ np.asarray(pressure_Pa)).displacement)
+
+    def state(self, pressure_Pa: FloatArray) -> SolidState:
+        """The solid state under the stacked wall pressure (Pa) and the reference pressure."""
+        self.solves += 1
+        load = self.load_operator @ np.asarray(pressure_Pa)
+        if self.reference_pressure_Pa != 0.0:
+            load = load + self.reference_pressure_Pa * self.reference_load
+        return self.solid.solve(load)
 
     def solid_state(self, fluid: FluidSolution, state: FloatArray) -> SolidState:
         """Not used: a strip state has one fluid solution per strip (:meth:`state`)."""
@@ -277,12 +323,28 @@ def rigid_strip_flows(wall: StripWall, fluid: FluidModel, dp: float, ps: float
     return _strip_flows(wall, fluid, np.zeros(wall.state_size), dp, ps, 0, [])
 
 
+def strip_jacobian_operator(wall: StripWall, fluid: FluidModel, state: FloatArray, dp: float,
+                            ps: float) -> LinearOperator:
+    """``∂r/∂d = −C·blockdiag(∂p_j/∂h_j) − I`` as a matrix-free operator (n·m, n·m): each
+    product one solve of the solid (:meth:`StripWall.linear_response`), for Newton–Krylov
+    where the compliance matrix is not built."""
+    pj = sp.block_diag([sp.csr_matrix(fluid.pressure_jacobian(ch, dp, ps))
+                        for ch in wall.strip_channels(state)], format="csr")
+
+    def product(v: FloatArray) -> FloatArray:
+        return -wall.linear_response(pj @ v) - v
+
+    n = wall.state_size
+    return LinearOperator((n, n), matvec=product, dtype=float)
+
+
 def strip_jacobian(wall: StripWall, fluid: FluidModel, state: FloatArray, dp: float,
                    ps: float) -> FloatArray:
     """``∂r/∂d = −C·blockdiag(∂p_j/∂h_j) − I`` (n·m, n·m) of the residual ``r = C p − d``."""
     if wall.compliance is None:
-        raise ValueError("the Newton strategy needs the strips' compliance operator "
-                         "(coupling.operator = 'compliance' or 'auto')")
+        raise ValueError("the dense Jacobian needs the strips' compliance operator "
+                         "(coupling.operator = 'compliance' or 'auto'); without it use "
+                         "strip_jacobian_operator")
     blocks = [np.asarray(sp.csr_matrix(fluid.pressure_jacobian(ch, dp, ps)).toarray())
               for ch in wall.strip_channels(state)]
     m = wall.x_m.size
@@ -348,7 +410,9 @@ def solve_strips(wall: StripWall, fluid: FluidModel, pressure_drop_Pa: float,
                 return StripSolution(dp, z_new, final, rigid, k, residuals, relax.name)
         z_at = z
 
-        def jacobian(z_at: FloatArray = z_at) -> FloatArray:
+        def jacobian(z_at: FloatArray = z_at) -> FloatArray | LinearOperator:
+            if wall.compliance is None:  # Newton–Krylov: a solve per product
+                return strip_jacobian_operator(wall, fluid, z_at, dp, ps)
             return strip_jacobian(wall, fluid, z_at, dp, ps)
 
         proposed = relax.update(z, r, jacobian)

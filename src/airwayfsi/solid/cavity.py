@@ -50,8 +50,10 @@ import skfem
 from ..errors import SolveError
 from .base import PressureFunction, SolidState
 from .linear import LinearElasticSolid
+from .linear3d import LinearElasticSolid3D
 
-__all__ = ["FilledCavitySolid", "cavity_loop_dofs", "polygon_area_p2", "polygon_area_p2_gradient"]
+__all__ = ["FilledCavitySolid", "cavity_loop_dofs", "enclosed_volume_p2", "polygon_area_p2",
+           "polygon_area_p2_gradient"]
 
 
 def polygon_area_p2(nodes_m: np.ndarray) -> float:
@@ -134,6 +136,79 @@ def cavity_loop_dofs(mesh: skfem.Mesh, basis_u: skfem.CellBasis, facets: np.ndar
     return np.array(dx), np.array(dy)
 
 
+#: Six-point quadrature on the unit triangle, exact for degree 4 (Strang–Fix): points (ξ, η)
+#: and weights summing to the triangle's area 1/2.
+_TRI_A, _TRI_B = 0.445948490915965, 0.091576213509771
+_TRI_XI = np.array([[_TRI_A, 1 - 2 * _TRI_A, _TRI_A, _TRI_B, 1 - 2 * _TRI_B, _TRI_B],
+                    [_TRI_A, _TRI_A, 1 - 2 * _TRI_A, _TRI_B, _TRI_B, 1 - 2 * _TRI_B]])
+_TRI_W = 0.5 * np.array([0.223381589678011] * 3 + [0.109951743655322] * 3)
+
+
+def _p2_triangle_shape(xi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Quadratic triangle shape functions (6, q) and their ξ, η derivatives at points (2, q):
+    vertices 0, 1, 2 (λ₀ = 1 − ξ − η, λ₁ = ξ, λ₂ = η), then the edges 01, 12, 02."""
+    l1, l2 = xi
+    l0 = 1.0 - l1 - l2
+    n = np.array([l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1),
+                  4 * l0 * l1, 4 * l1 * l2, 4 * l0 * l2])
+    z = np.zeros_like(l1)
+    dxi = np.array([1 - 4 * l0, 4 * l1 - 1, z, 4 * (l0 - l1), 4 * l2, -4 * l2])
+    deta = np.array([1 - 4 * l0, z, 4 * l2 - 1, -4 * l1, 4 * l1, 4 * (l0 - l2)])
+    return n, dxi, deta
+
+
+def enclosed_volume_p2(mesh: skfem.Mesh, basis_u: skfem.CellBasis, facets: np.ndarray,
+                       displacement: np.ndarray | None = None) -> float:
+    r"""The volume (m³) enclosed by quadratic boundary triangles of a tetrahedral mesh, moved
+    by a P2 displacement (``basis_u``'s dofs, (ndofs_u,); at rest if None), on the side away
+    from the solid.
+
+    By the divergence theorem with the field ``(x, 0, 0)``,
+    :math:`V = \oint x\,n_x\,dA` over the closed surface bounding the volume; the facets given
+    are that surface except for planes ``z = const`` (where ``n_x = 0``: the end caps of a
+    tube's core, closed by the pipe's side walls). Each facet is oriented so that its normal
+    points into the solid (away from the enclosed fluid), and the integrand, of degree 4 on
+    the quadratic triangle, is integrated exactly (six points), so the result is the exact
+    volume of the deformed P2 surface.
+    """
+    facets = np.asarray(facets, dtype=np.int64)
+    verts = mesh.facets[:, facets]  # (3, nf)
+    e01 = _edge_of(mesh, verts[0], verts[1])
+    e12 = _edge_of(mesh, verts[1], verts[2])
+    e02 = _edge_of(mesh, verts[0], verts[2])
+    b = basis_u
+    dofs = np.concatenate([b.nodal_dofs[:, verts], b.edge_dofs[:, np.stack([e01, e12, e02])]],
+                          axis=1)  # (3 comps, 6 nodes, nf)
+    x = b.doflocs[:, dofs[0]]  # (3, 6, nf)
+    if displacement is not None:
+        x = x + np.asarray(displacement)[dofs]
+    n, dxi, deta = _p2_triangle_shape(_TRI_XI)
+    xq = np.einsum("cnf,nq->cfq", x, n)
+    txi = np.einsum("cnf,nq->cfq", x, dxi)
+    teta = np.einsum("cnf,nq->cfq", x, deta)
+    normal_x = txi[1] * teta[2] - txi[2] * teta[1]  # (x_ξ × x_η)_x, (nf, q)
+    # orientation at rest: the tetrahedron's fourth vertex lies on the solid's side
+    p = mesh.p
+    tet = mesh.t[:, mesh.f2t[0, facets]]  # (4, nf)
+    inside = (tet[:, None, :] == verts[None, :, :]).any(axis=1)  # (4, nf)
+    other = tet[np.argmin(inside, axis=0), np.arange(facets.size)]
+    a, b1, c = (p[:, verts[i]] for i in range(3))
+    nrm = np.cross(b1 - a, c - a, axis=0)
+    sign = np.sign(np.einsum("cf,cf->f", nrm, p[:, other] - a))
+    return float(np.einsum("f,q,fq,fq->", sign, _TRI_W, xq[0], normal_x))
+
+
+def _edge_of(mesh: skfem.Mesh, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Indices of the mesh edges joining the vertices ``a`` and ``b`` (arrays)."""
+    nv = int(mesh.nvertices)
+    edges = np.sort(mesh.edges, axis=0)
+    keys = edges[0].astype(np.int64) * nv + edges[1]
+    order = np.argsort(keys)
+    want = np.minimum(a, b).astype(np.int64) * nv + np.maximum(a, b)
+    pos = np.searchsorted(keys[order], want)
+    return order[pos]
+
+
 class FilledCavitySolid:
     """A :class:`~airwayfsi.solid.linear.LinearElasticSolid` whose cavity holds an
     incompressible fluid (module docstring). A :class:`~airwayfsi.solid.LinearSolid`.
@@ -158,6 +233,10 @@ class FilledCavitySolid:
     cavity_load : numpy.ndarray
         ``g`` (base.ndofs,): the load of a unit pressure on the cavity (N/m per Pa); ``gᵀu`` is
         the linearised area change (m²).
+
+    On a 3D base (:class:`~airwayfsi.solid.linear3d.LinearElasticSolid3D`, a tube whose core
+    is closed at its ends by planes ``z = const``) the same holds with volumes: ``g`` in N per
+    Pa, ``gᵀu`` the linearised volume change (m³), :meth:`cavity_volume` the deformed one.
 
     Raises
     ------
@@ -289,6 +368,15 @@ class FilledCavitySolid:
         """The linearised change of the cavity's area ``gᵀu = ∮ u·n_c ds`` (m²)."""
         return float(self.cavity_load[: self.ndofs_u] @ np.asarray(displacement))
 
+    def cavity_volume(self, displacement: np.ndarray | None = None) -> float:
+        """3D: the volume (m³) enclosed by the cavity's P2 surface moved by ``displacement``
+        (ndofs_u,) (at rest if None) and the planes ``z = const`` closing its ends
+        (:func:`enclosed_volume_p2`)."""
+        if self.mesh.dim() != 3:
+            raise ValueError("cavity_volume is for a 3D solid; use cavity_area in 2D")
+        facets = np.concatenate([self.base._facets(n) for n in self.cavity])
+        return enclosed_volume_p2(self.mesh, self.basis_u, facets, displacement)
+
     def cavity_area(self, displacement: np.ndarray | None = None) -> float:
         """The area (m²) enclosed by the cavity's P2 boundary moved by ``displacement``
         (ndofs_u,) (at rest if None): the exact area of the deformed quadratic curve."""
@@ -314,5 +402,28 @@ class FilledCavitySolid:
         return self.base.facet_basis(facets)
 
     def vertex_fields(self, state: SolidState) -> tuple[np.ndarray, np.ndarray]:
-        """Displacement (2, nverts) and solid pressure (nverts,) at the vertices (the base's)."""
+        """Displacement (dim, nverts) and solid pressure (nverts,) at the vertices (the
+        base's)."""
         return self.base.vertex_fields(state)
+
+    # ------------------------------------------------------------------ 3D (a tube's core)
+
+    def _base3d(self) -> LinearElasticSolid3D:
+        if not isinstance(self.base, LinearElasticSolid3D):
+            raise ValueError("this method needs a 3D base solid (LinearElasticSolid3D)")
+        return self.base
+
+    def node_dofs(self, boundary: str) -> np.ndarray:
+        """3D: the base's dofs (3, m) of the P2 nodes of a boundary."""
+        return self._base3d().node_dofs(boundary)
+
+    def band_pressure_operator(self, boundary: str, x_nodes: np.ndarray,
+                               z_edges: np.ndarray) -> sp.csr_matrix:
+        """3D: the base's band loads (ndofs, n_bands·m) with the area (volume) row."""
+        out = self._bordered(self._base3d().band_pressure_operator(boundary, x_nodes, z_edges),
+                             boundary)
+        return sp.csr_matrix(out)
+
+    def node_displacement(self, state: SolidState) -> tuple[np.ndarray, np.ndarray]:
+        """3D: geometry nodes and their P2 displacement (the base's, for quadratic VTU)."""
+        return self._base3d().node_displacement(state)

@@ -281,6 +281,15 @@ class _PermutedLU:
         return x
 
 
+def backward_error(matrix: sp.spmatrix, x: np.ndarray, b: np.ndarray) -> float:
+    """The normwise backward error ``‖b − A x‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞)`` of a solution ``x``
+    of ``A x = b``: of the order of the machine epsilon for a backward-stable solve, however
+    ill-conditioned ``A`` is."""
+    r = np.abs(b - matrix @ x).max()
+    a = float(abs(matrix).sum(axis=1).max())
+    return float(r / (a * np.abs(x).max() + np.abs(b).max()))
+
+
 def interface_last_ordering(matrix: sp.spmatrix, last: np.ndarray,
                             groups: np.ndarray | None = None) -> np.ndarray:
     """A fill-reducing ordering (n,) of a symmetric-pattern matrix with the indices ``last``
@@ -512,6 +521,12 @@ class LinearElasticSolid:
                                            permc_spec="NATURAL", diag_pivot_thresh=0.0,
                                            options={"SymmetricMode": True}), order)
                 if np.linalg.norm(scaled @ ordered.solve(b) - b) <= 1e-10 * np.linalg.norm(b):
+                    return ordered
+                if last.size == 0 and backward_error(scaled, ordered.solve(b), b) <= 1e-14:
+                    # an ill-conditioned system (the thin 3D shell: relative residual 1.4e-10
+                    # at the round-off floor ‖A‖‖x‖ε, which refinement does not lower) solved
+                    # stably (normwise backward error 1e-20): keep the nested dissection,
+                    # whose factorisation takes 5 s where the minimum-degree one takes 76 s
                     return ordered
             except RuntimeError:
                 pass

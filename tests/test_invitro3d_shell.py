@@ -37,6 +37,7 @@ from test_solid_lame_3d import A_M, L_M, ROLLERS, quarter_annulus
 MATERIAL = ElasticMaterial(1e5, 0.45)
 #: a small case: coarse ring, two strips of two layers, the wall 1 mm thick
 SMALL = {"case": "invitro-3d", "tube3d": {"body": "shell", "n_strips": 2},
+         "coupling": {"strategy": "newton"},
          "shell": {"thickness_m": 1e-3}, "material": {"youngs_modulus_Pa": 2e5},
          "mesh": {"size_min_m": 1.5e-3, "size_max_m": 1.5e-3}}
 
@@ -206,7 +207,7 @@ def test_shell_section_needs_the_shell_body() -> None:
         config_from_dict({"case": "invitro-3d", "shell": {"thickness_m": 1e-3}})
     cfg = config_from_dict({"case": "invitro-3d", "tube3d": {"body": "shell"}})
     assert cfg.shell.mesh == "graded" and cfg.coupling.operator == "direct"
-    assert cfg.coupling.strategy == "newton"
+    assert cfg.coupling.strategy == "iqn-ils"
     with pytest.raises(ConfigError, match="Newton–Krylov without it is for case"):
         config_from_dict({"coupling": {"strategy": "newton", "operator": "direct"}})
 
@@ -237,3 +238,24 @@ def test_run_writes_the_shell_tube(tmp_path: Path) -> None:
     mesh = meshio.read(out / "solid.vtu")
     assert mesh.cells[0].type == "tetra10"
     assert (out / "strips.csv").is_file()
+
+
+@pytest.mark.slow
+def test_default_shell_tube_in_the_setup_comparison() -> None:
+    """The reproduction's setup-as-built section with the 3D latex tube (``--shell3d``), at
+    the default 3D shell (0.3 mm, E = 8e5 Pa, 8 strips × 2 layers, IQN-ILS): narrowing
+    1.2886 % at 5 Pa (the 2D ring: about 15 %) and open at Table 1's 600 Pa, 43.36 %, each Δp
+    from the last state. Measured 1.28857e-2 and 4.33598e-1 (the README's numbers)."""
+    from airwayfsi.reproduce.setup import setup_as_built
+
+    solid = build_case(config_from_dict({"case": "invitro",
+                                         "mesh": {"size_min_m": 4e-4, "size_max_m": 2e-3}}))
+    result = setup_as_built(solid, (1.0, 5.0, 600.0), include_3d=False, include_large=False,
+                            include_shell3d=True)
+    tube = result.variants[-1]
+    assert tube.label.startswith("3D latex tube")
+    assert tube.outcomes == ["converged"] * 3
+    assert tube.at(5.0) == pytest.approx(1.28857e-2, rel=1e-4)
+    assert tube.at(600.0) == pytest.approx(4.33598e-1, rel=1e-4)
+    thin = result.variants[1]
+    assert thin.at(5.0) > 10.0 * tube.at(5.0)  # the 2D ring: no clamped ends

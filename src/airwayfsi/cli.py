@@ -927,6 +927,9 @@ def reproduce(
     parallel: Annotated[bool, typer.Option(
         help="Run the setup-as-built section in a second process (with two or more CPUs).")]
     = True,
+    shell3d: Annotated[bool, typer.Option(
+        help="Add the 3D latex tube around its water core to the setup-as-built section "
+             "(about 12 s more).")] = False,
     force: ForceOption = False,
 ) -> None:
     """Rebuild every result of the paper's section 3 with a report (report.md, report.html).
@@ -943,6 +946,8 @@ def reproduce(
         settings = replace(settings, recovery=True)
     if not parallel:
         settings = replace(settings, parallel=False)
+    if shell3d:
+        settings = replace(settings, setup_shell3d=True)
     t0 = time.perf_counter()
     _check_out(out, [], force)
     with _guard(), console.status("reproducing") as status:

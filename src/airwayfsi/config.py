@@ -586,11 +586,12 @@ INVITRO3D_DEFAULTS: dict[str, dict[str, Any]] = {
 #: :data:`INVITRO3D_DEFAULTS`: the graded ring (two cells through the 0.3 mm wall, at least
 #: two for any size_max_m, cells along the ring of mesh.size_min_m at the constriction), each
 #: coupled step from the solid's sparse factorisation (a dense compliance on the thin tube's
-#: wetted dofs would cost more than the solves), and Newton–Krylov.
+#: wetted dofs would cost more than the solves), and IQN-ILS (5–9 iterations from rest at
+#: 5–50 Pa, half the time of Newton–Krylov: benchmarks/RESULTS.md §15).
 SHELL3D_DEFAULTS: dict[str, dict[str, Any]] = {
     "mesh": {"size_min_m": 6.0e-4, "size_max_m": 6.0e-4, "corner_size_m": 0.0},
     "shell": {"mesh": "graded"},
-    "coupling": {"strategy": "newton", "operator": "direct"},
+    "coupling": {"strategy": "iqn-ils", "operator": "direct"},
     "wall": {"geometry": "linearised"},
 }
 

@@ -109,21 +109,25 @@ class Tube3DCase(Case):
                 "deformed_volume_m3": deformed,
                 "deformed_volume_change_relative": (deformed - v0 - sealed) / v0}
 
-    def solve_strips(self, pressure_drop_Pa: float | None = None) -> StripSolution:
-        """The strips' coupled steady state at Δp (default the configured one)."""
+    def solve_strips(self, pressure_drop_Pa: float | None = None,
+                     initial_state_m: np.ndarray | None = None) -> StripSolution:
+        """The strips' coupled steady state at Δp (default the configured one), from rest or
+        from a stacked strip state (``CoupledSolution.state_m`` of an earlier solve)."""
         dp = self.config.fluid.pressure_drop_Pa if pressure_drop_Pa is None else pressure_drop_Pa
         if self.config.coupling.strategy == "newton":
             self.ensure_compliance()
         self.last = solve_strips(self.strips, self.fluid, dp, self.config.fluid.outlet_pressure_Pa,
-                                 coupling_settings(self.config.coupling), self.relaxation())
+                                 coupling_settings(self.config.coupling), self.relaxation(),
+                                 initial_state_m)
         return self.last
 
     def solve(self, pressure_drop_Pa: float | None = None,
               initial_displacement_m: np.ndarray | None = None) -> CoupledSolution:
         """The strips' steady state (:meth:`solve_strips`) as a
         :class:`~airwayfsi.coupling.CoupledSolution`: the narrowest strip's profile, the total
-        flow rates (``initial_displacement_m`` is not used)."""
-        return self.as_coupled(self.solve_strips(pressure_drop_Pa))
+        flow rates; ``initial_displacement_m`` a stacked strip state to start from (the
+        ``state_m`` of an earlier solution of this case)."""
+        return self.as_coupled(self.solve_strips(pressure_drop_Pa, initial_displacement_m))
 
     def as_coupled(self, sol: StripSolution) -> CoupledSolution:
         """The narrowest strip's profile with the total flow rates (module docstring)."""

@@ -91,7 +91,7 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
     base = {"mesh": dict(settings.mesh)} if settings.mesh else {}
     # the setup-as-built section (a third of the time) in a second process, from the start
     job_args = (base, settings.setup_pressure_drops_Pa, settings.setup_3d,
-                settings.large_deformation)
+                settings.large_deformation, settings.setup_shell3d)
     pending = (_start_setup(job_args) if settings.setup_as_built and settings.parallel
                else None)
     runs: dict[str, CaseRun] = {}

@@ -55,10 +55,11 @@ class ReproduceSettings:
         ``apnea_downstream_Pa``), the closing pressure drop (ps = 0, the paper's set-up) of
         each Bernoulli case and of the in-vitro tube at ``apnea_soft_modulus_Pa``, and the
         palate's closed branch with contact (first-order wall) with its reopening pressure.
-    setup_as_built, setup_3d, setup_pressure_drops_Pa
-        The in-vitro tube as built (:mod:`.setup`): the solid cylinder, the latex shells and
-        (``setup_3d``) the 3D tube at these pressure drops (Pa; 5 Pa among them, where the
-        effective modulus is matched).
+    setup_as_built, setup_3d, setup_shell3d, setup_pressure_drops_Pa
+        The in-vitro tube as built (:mod:`.setup`): the solid cylinder, the latex shells,
+        (``setup_3d``) the 3D tube and (``setup_shell3d``, off by default: about 12 s more)
+        the 3D latex tube around its water core, at these pressure drops (Pa; 5 Pa among
+        them, where the effective modulus is matched).
     recovery, recovery_pressure_drops_Pa
         The paper's fig. 8 question (:mod:`.recovery`): Bernoulli, RNS/P with the jet and RNS/P
         with recovery through the separated region at these pressure drops (Pa). Off by
@@ -88,6 +89,7 @@ class ReproduceSettings:
     recovery: bool = False
     recovery_pressure_drops_Pa: tuple[float, ...] = (10.0, 50.0, 600.0)
     setup_3d: bool = True
+    setup_shell3d: bool = False
     setup_pressure_drops_Pa: tuple[float, ...] = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0,
                                                   600.0)
     parallel: bool = True

@@ -6,7 +6,8 @@ The paper models its water-filled latex tube as a 2D plane-strain solid cylinder
 
 * the narrowing ``1 − h_c/hc`` against Δp of the solid cylinder, of the latex shell of the
   default (unsourced) thickness 0.3 mm and of a 2 mm one (``case = "invitro-shell"`` on its
-  graded ring mesh) and of the 3D tube across the 25 mm pipe (``case = "invitro-3d"``);
+  graded ring mesh) and of the 3D tube across the 25 mm pipe (``case = "invitro-3d"``; on
+  request also the 0.3 mm latex tube around its water core in 3D, ``tube3d.body = "shell"``);
 * the **effective modulus** of the solid cylinder whose narrowing equals the thin shell's at
   ``match_Pa``: with Bernoulli flow the solid's state at ``(E, Δp)`` is its state at
   ``(E0, Δp·E0/E)`` exactly (the stresses are homogeneous of degree 1 in E at fixed ν, the
@@ -205,10 +206,11 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
                    pre_pressures_Pa: Sequence[float] = (0.0, 10.0),
                    include_3d: bool = True, mesh: dict[str, float] | None = None,
                    progress: Callable[[str], None] = lambda _m: None,
-                   include_large: bool = True) -> SetupAsBuilt:
+                   include_large: bool = True, include_shell3d: bool = False) -> SetupAsBuilt:
     """The comparison of the module docstring; ``solid`` is the paper's in-vitro case (its
     modulus E0 and mesh), ``pressure_drops_Pa`` increasing and containing ``match_Pa``;
-    ``mesh`` overrides the 3D tube's cross-section mesh (a quick run)."""
+    ``mesh`` overrides the 3D tube's cross-section mesh (a quick run); ``include_shell3d``
+    adds the 0.3 mm latex tube around its water core in 3D (about 12 s more)."""
     dps = sorted(float(p) for p in pressure_drops_Pa)
     if match_Pa not in dps:
         raise ValueError(f"match_Pa = {match_Pa:g} Pa must be one of the pressure drops")
@@ -233,11 +235,18 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
         variants.append(large)
     if include_3d:
         progress("setup as built: 3D tube")
-        data3: dict[str, Any] = {"case": "invitro-3d"}
+        # each Δp from the last state in a few iterations: solves of the sparse factorisation
+        # cost less than the dense compliance (4.4 s against 8.3 s over the nine Δp)
+        data3: dict[str, Any] = {"case": "invitro-3d", "coupling": {"operator": "direct"}}
         if mesh:
             data3["mesh"] = dict(mesh)
         variants.append(_variant("3D tube across the 25 mm pipe (solid, ends clamped)",
                                  _builder(data3), dps))
+    if include_shell3d:
+        label = "3D latex tube, t = 0.3 mm, water core (ends clamped)"
+        progress(f"setup as built: {label}")
+        variants.append(_variant(label, _builder({"case": "invitro-3d",
+                                                  "tube3d": {"body": "shell"}}), dps))
     thin = variants[1]
     closing = [dp for dp, o in zip(dps, thin.outcomes, strict=True) if o != "converged"]
     target = thin.at(match_Pa)
@@ -270,7 +279,8 @@ class SetupJob:
 
 
 def setup_job(base: dict[str, Any], pressure_drops_Pa: Sequence[float], include_3d: bool,
-              include_large: bool, progress: Callable[[str], None] | None = None,
+              include_large: bool, include_shell3d: bool = False,
+              progress: Callable[[str], None] | None = None,
               solid: Case | None = None) -> SetupJob:
     """:func:`setup_as_built` for the paper's in-vitro case ``solid``, or built from the
     configuration ``base`` (a dict, so that the job can run in another process: it returns
@@ -288,7 +298,7 @@ def setup_job(base: dict[str, Any], pressure_drops_Pa: Sequence[float], include_
         if solid is None:
             solid = build_case(config_from_dict(base))
         result = setup_as_built(solid, pressure_drops_Pa, include_3d=include_3d, progress=note,
-                                include_large=include_large)
+                                include_large=include_large, include_shell3d=include_shell3d)
     except AirwayFSIError as err:
         return SetupJob(None, f"{type(err).__name__}: {err}", messages)
     return SetupJob(result, "", messages)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -259,3 +260,22 @@ def test_default_shell_tube_in_the_setup_comparison() -> None:
     assert tube.at(600.0) == pytest.approx(4.33598e-1, rel=1e-4)
     thin = result.variants[1]
     assert thin.at(5.0) > 10.0 * tube.at(5.0)  # the 2D ring: no clamped ends
+
+
+def test_a_large_displacement_of_the_shell_tube_is_warned() -> None:
+    """The linear 3D tube's small-deformation check: at 200 Pa the 1 mm shell moves by more
+    than 0.2 of the gap at rest (a warning naming validity.max_displacement_over_gap), at
+    1 Pa by far less (no warning)."""
+    case = small_case()
+
+    def report(dp: float) -> dict[str, Any]:
+        sol = case.solve(dp)
+        return case.report(sol, case.solid_state(sol))
+
+    low = report(1.0)
+    assert low["warnings"] == []
+    assert 0.0 < low["small_deformation"]["max_displacement_over_gap"] < 0.2
+    high = report(200.0)
+    ratio = high["small_deformation"]["max_displacement_over_gap"]
+    assert ratio > 0.2
+    assert any("validity.max_displacement_over_gap" in w for w in high["warnings"])

@@ -188,10 +188,16 @@ class Tube3DCase(Case):
         return float(sum(f.flow_rate_m3_s for f in flows))
 
     def sweep_report(self, result: SweepResult) -> dict[str, Any]:
-        """The strips at the last converged Δp (``tube3d``)."""
+        """The strips at the last converged Δp (``tube3d``) and its small-deformation
+        check."""
         if self.last is None:
             return {}
-        return {"tube3d": {"pressure_drop_Pa": self.last.pressure_drop_Pa,
+        check = self.deformation_check(self.solid_state(self.as_coupled(self.last)))
+        return {"small_deformation": {"pressure_drop_Pa": self.last.pressure_drop_Pa,
+                                      **{k: v for k, v in check.items() if k != "warnings"}},
+                "warnings": [f"at Δp = {self.last.pressure_drop_Pa:g} Pa: {m}"
+                             for m in check["warnings"]],
+                "tube3d": {"pressure_drop_Pa": self.last.pressure_drop_Pa,
                            "strips": {k: np.asarray(v).tolist()
                                       for k, v in self.strip_table(self.last).items()}}}
 
@@ -229,21 +235,61 @@ class Tube3DCase(Case):
                 "constriction_height_m": gaps.min(axis=1),
                 "constriction_x_m": w.x_m[np.argmin(gaps, axis=1)]}
 
+    def deformation_check(self, state: SolidState) -> dict[str, Any]:
+        """The small-deformation check of the 3D tube: the largest |u| over the wall's
+        thickness (2R, or the shell's t) and over the gap at rest hc (the strips' first-order
+        gap), with the ``[validity]`` thresholds and a warning for each exceeded; the strain
+        is not evaluated in 3D."""
+        v = self.config.validity
+        u = np.asarray(state.displacement)[self.solid.basis_u.nodal_dofs]
+        mag = np.linalg.norm(u, axis=0)
+        i = int(np.argmax(mag))
+        umax = float(mag[i])
+        where = self.solid.basis_u.doflocs[:, self.solid.basis_u.nodal_dofs[0, i]]
+        thickness = float(self.thickness()[1][0])
+        gap = float(np.min(self.strips.h_rest_m))
+        ratio, gap_ratio = umax / thickness, umax / gap
+        warnings = []
+        if ratio > v.max_displacement_over_thickness:
+            warnings.append(
+                f"small-deformation assumption: the tube moves by {ratio:.3g} of its "
+                f"thickness ({thickness * 1e3:.3g} mm) at ({where[0] * 1e3:.4g}, "
+                f"{where[1] * 1e3:.4g}, {where[2] * 1e3:.4g}) mm, above the threshold "
+                f"{v.max_displacement_over_thickness:g} "
+                "(validity.max_displacement_over_thickness); the 3D solid is linear")
+        if gap_ratio > v.max_displacement_over_gap:
+            warnings.append(
+                f"small-deformation assumption: the tube moves by {umax * 1e3:.3g} mm, "
+                f"{gap_ratio:.3g} of the gap at rest ({gap * 1e3:.3g} mm), above the "
+                f"threshold {v.max_displacement_over_gap:g} "
+                "(validity.max_displacement_over_gap): the strips' first-order gap "
+                "d = u_y − y'u_x no longer describes the deformed wall")
+        return {"max_displacement_m": umax, "max_displacement_over_thickness": ratio,
+                "thickness_m": thickness, "location_m": [float(c) for c in where],
+                "max_displacement_over_gap": gap_ratio,
+                "threshold_displacement_over_thickness": v.max_displacement_over_thickness,
+                "threshold_displacement_over_gap": v.max_displacement_over_gap,
+                "material_model": self.config.material.model, "warnings": warnings}
+
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
-        """The ``tube3d`` entry: strips, mesh, the largest |u| (m) and the strips' table."""
+        """The ``tube3d`` entry (strips, mesh, the largest |u| (m), the strips' table), the
+        small-deformation check (:meth:`deformation_check`) and, for the shell, the
+        ``water_core``."""
         if self.last is None:
             return {"warnings": []}
         w = self.strips
         u = state.displacement[self.solid.basis_u.nodal_dofs]
         body = self.config.tube3d.body
         core = {"water_core": self.water_core(state)} if body == "shell" else {}
-        return {**core, "tube3d": {
+        check = self.deformation_check(state)
+        return {**core, "small_deformation": {k: v for k, v in check.items() if k != "warnings"},
+                "tube3d": {
             "body": body, "thickness_m": float(self.thickness()[1][0]),
             "length_m": w.width_m, "n_strips": w.n_strips, "strip_width_m": w.strip_width_m,
             "stations_per_strip": int(w.x_m.size), "supports": list(CLAMPED),
             "max_displacement_m": float(np.max(np.linalg.norm(u, axis=0))),
             "strips": {k: np.asarray(v).tolist() for k, v in self.strip_table(self.last).items()},
-        }, "warnings": []}
+        }, "warnings": check["warnings"]}
 
     def files(self, solution: CoupledSolution, state: SolidState) -> ExtraFiles | None:
         """``strips.csv`` (:meth:`strip_table`) and ``strip_profiles.csv`` (every strip's

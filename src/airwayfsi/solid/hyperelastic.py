@@ -128,6 +128,7 @@ from .linear import (
     FACET_INTORDER,
     ElasticMaterial,
     RoundoffIsoparametricMapping,
+    backward_error,
     hat_weights,
     lame_parameters,
 )
@@ -788,7 +789,9 @@ class _EquilibratedLU:
     The idea of :meth:`LinearElasticSolid._factorise`: in SI units the blocks of the mixed
     system differ by many orders of magnitude. A symmetric ordering with diagonal pivots is
     tried first (the tangent is symmetric up to the load stiffness), checked on a random
-    right-hand side, then partial pivoting. The equilibrated variables ``y = D^{-1} dx``
+    right-hand side (relative residual ≤ 1e-10, or normwise backward error ≤ 1e-14 for an
+    ill-conditioned tangent such as the thin latex ring's, whose relative residual sits at the
+    round-off floor), then partial pivoting. The equilibrated variables ``y = D^{-1} dx``
     (every row and column of ``D K D`` has largest entry 1) are where the line search
     measures corrections, whatever the units of the unknowns.
     """
@@ -806,7 +809,11 @@ class _EquilibratedLU:
             lu = splu(scaled, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                       options={"SymmetricMode": True})
             b = np.random.default_rng(0).standard_normal(scaled.shape[0])
-            if np.linalg.norm(scaled @ lu.solve(b) - b) <= 1e-10 * np.linalg.norm(b):
+            x = lu.solve(b)
+            # the relative residual, or for an ill-conditioned tangent (the thin latex ring:
+            # a relative residual at the round-off floor ‖A‖‖x‖ε) the normwise backward error
+            if (np.linalg.norm(scaled @ x - b) <= 1e-10 * np.linalg.norm(b)
+                    or backward_error(scaled, x, b) <= 1e-14):
                 return lu
         except RuntimeError:
             pass

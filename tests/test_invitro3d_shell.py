@@ -140,9 +140,10 @@ def test_shell_tube_keeps_its_water_volume_under_load() -> None:
     case = small_case()
     changes: list[float] = []
     water: list[float] = []
+    its: list[int] = []
+    narrowing: list[float] = []
     for dp in (20.0, 40.0):
         sol = case.solve(dp)
-        assert sol.iterations <= 6
         core = case.water_core(case.solid_state(sol))
         assert abs(core["linearised_volume_change_after_sealing_m3"]) \
             < 1e-12 * core["volume_rest_m3"]
@@ -151,8 +152,12 @@ def test_shell_tube_keeps_its_water_volume_under_load() -> None:
         changes.append(core["deformed_volume_change_relative"])
         assert 0.0 < abs(changes[-1]) < 1e-4
         water.append(core["pressure_Pa"])
+        its.append(sol.iterations)
+        narrowing.append(1.0 - sol.constriction_height_m / sol.constriction_height_rest_m)
     assert changes[1] / changes[0] == pytest.approx(4.0, rel=0.05)
-    assert 0.0 < water[0] < water[1] < 40.0
+    assert water == pytest.approx([7.388, 14.867], rel=1e-3)
+    assert its == [3, 4]
+    assert narrowing == pytest.approx([1.2132e-2, 2.4078e-2], rel=1e-3)
 
 
 def test_newton_krylov_reaches_the_dense_newton_state() -> None:
@@ -171,23 +176,50 @@ def test_newton_krylov_reaches_the_dense_newton_state() -> None:
 
 
 def test_pre_pressure_inflates_the_sealed_core() -> None:
-    """A pre-pressure p₀ inflates the core by p₀ s before it is sealed: the rest gap narrows
-    by the inflation (the reference response), the sealed volume is V₀ + p₀ s, and the water
-    pressure under the flow is p₀ plus the multiplier."""
+    """A pre-pressure p₀ inflates the core before it is sealed: the deformed P2 core's volume
+    grows by p₀ s (s = gᵀK⁻¹g, the linear compliance) to first order, the rest gap narrows by
+    that inflation (the reference response ``d_ref``, which every response carries: the
+    wall's response to zero air pressure is ``d_ref`` with or without the compliance matrix),
+    the flow through the inflated tube is smaller, and the linearised volume stays the sealed
+    one under the flow. Measured: the deformed volume's growth 1.0003 × p₀ s."""
     p0 = 30.0
     plain, inflated = small_case(), small_case(shell__pre_pressure_Pa=p0)
-    d_ref = inflated.strips.reference_displacement()
+    dense = small_case(shell__pre_pressure_Pa=p0, coupling__operator="compliance")
+    w = inflated.strips
+    d_ref = w.reference_displacement()
     assert float(np.max(d_ref)) > 0.0  # the tube swells towards the upper wall
-    a, b = plain.solve_strips(20.0), inflated.solve_strips(20.0)
-    core = inflated.water_core(inflated.strips.state(b.pressure_Pa))
+    zero = np.zeros(w.state_size)
+    np.testing.assert_allclose(w.displacement(zero), d_ref, rtol=0, atol=1e-12 * d_ref.max())
+    np.testing.assert_allclose(dense.strips.displacement(zero), d_ref, rtol=0,
+                               atol=1e-9 * d_ref.max())
     solid = inflated.solid
     assert isinstance(solid, FilledCavitySolid)
-    assert core["volume_sealed_m3"] - core["volume_rest_m3"] == pytest.approx(
-        p0 * solid.area_compliance_m2_Pa, rel=1e-12)
+    u_ref = solid.solve(p0 * w.reference_load).displacement
+    grown = solid.cavity_volume(u_ref) - solid.cavity_volume()
+    assert grown == pytest.approx(p0 * solid.area_compliance_m2_Pa, rel=2e-3)
+    a, b, c = plain.solve_strips(20.0), inflated.solve_strips(20.0), dense.solve_strips(20.0)
+    assert np.max(np.abs(b.state_m - c.state_m)) < 1e-9 * np.max(np.abs(b.state_m))
+    core = inflated.water_core(inflated.strips.state(b.pressure_Pa))
     assert abs(core["linearised_volume_change_after_sealing_m3"]) < 1e-12 * core[
         "volume_rest_m3"]
-    # the flow sees the inflated wall: a narrower rest gap, a larger reduction of the flow
+    # the flow sees the inflated wall: a narrower rest gap, a smaller flow
     assert b.flow_rate_m3_s < a.flow_rate_m3_s
+
+
+def test_a_built_shell_tube_is_reused_for_another_modulus() -> None:
+    """With the compliance matrix, the shell tube sealed at p₀ reconfigured to twice its
+    modulus (its compliance and its pre-pressure's response halved, the water's pressure
+    unchanged) gives the state of the tube built at that modulus."""
+    built = small_case(shell__pre_pressure_Pa=30.0, coupling__operator="compliance")
+    data = built.config.model_dump()
+    data["material"]["youngs_modulus_Pa"] = 4e5
+    stiffer = built.reconfigured(config_from_dict(data))
+    fresh = small_case(shell__pre_pressure_Pa=30.0, coupling__operator="compliance",
+                       material__youngs_modulus_Pa=4e5)
+    assert isinstance(stiffer, Tube3DCase)
+    a, b = stiffer.solve_strips(20.0), fresh.solve_strips(20.0)
+    assert np.max(np.abs(a.state_m - b.state_m)) < 1e-9 * np.max(np.abs(b.state_m))
+    assert a.flow_rate_m3_s == pytest.approx(b.flow_rate_m3_s, rel=1e-10)
 
 
 @pytest.mark.parametrize(("overrides", "field"), [
@@ -195,6 +227,7 @@ def test_pre_pressure_inflates_the_sealed_core() -> None:
     ({"shell": {"mesh": "gmsh"}, "mesh": {"size_min_m": 1e-3, "size_max_m": 1e-3}},
      "mesh.size_max_m"),
     ({"shell": {"pre_pressure_Pa": -1e4}}, "shell.pre_pressure_Pa"),
+    ({"fluid": {"tissue_pressure_Pa": 100.0}}, "fluid.tissue_pressure_Pa"),
 ])
 def test_bad_shell_tube_input_names_the_field(overrides: dict[str, dict[str, object]],
                                               field: str) -> None:

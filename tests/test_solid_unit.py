@@ -132,3 +132,24 @@ def test_clamped_dofs_are_zero() -> None:
     assert np.all(state.displacement[dofs_x] == 0.0) and np.all(state.displacement[dofs_y] == 0.0)
     assert np.abs(state.displacement).max() > 0.0
     assert solid.n_factorizations == 1
+
+
+def test_backward_error_tells_a_stable_solve_from_a_perturbed_one() -> None:
+    """The componentwise backward error of the factorisation checks
+    (:func:`airwayfsi.solid.linear.backward_error`): on an ill-conditioned but stably solved
+    system (a graded diagonal spanning 1e-12 … 1 plus a small random symmetric perturbation)
+    it is at round-off, ≤ 1e-14; a solution perturbed by 1e-7 relative gives about 1e-7."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    from airwayfsi.solid.linear import backward_error
+
+    rng = np.random.default_rng(3)
+    n = 400
+    r = sp.random(n, n, density=0.01, random_state=4)
+    a = sp.csc_matrix(sp.diags(np.logspace(-12, 0, n)) + 1e-13 * (r + r.T))
+    b = rng.standard_normal(n)
+    x = splu(a).solve(b)
+    assert backward_error(a, x, b) < 1e-14
+    bad = x * (1.0 + 1e-7 * rng.standard_normal(n))
+    assert 1e-8 < backward_error(a, bad, b) < 1e-6

@@ -629,8 +629,8 @@ class Config(_Section):
             chosen = defaults[str(data["case"])]
             material = data.get("material")
             tube = data.get("tube3d")
-            if chosen is INVITRO3D_DEFAULTS and isinstance(tube, dict) \
-                    and tube.get("body") == "shell":
+            body = tube.get("body") if isinstance(tube, dict) else getattr(tube, "body", None)
+            if chosen is INVITRO3D_DEFAULTS and body == "shell":
                 chosen = SHELL3D_DEFAULTS
             if (chosen is SHELL_DEFAULTS and isinstance(material, dict)
                     and material.get("model", "linear") != "linear"):
@@ -749,10 +749,12 @@ class Config(_Section):
                 raise ValueError(f"surgery.{i}: kind = 'stiffening' needs material.model = "
                                  f"'linear' (a region-wise modulus is implemented for the "
                                  f"linear solid only), got {self.material.model!r}")
-        if self.case == "invitro-shell" and self.fluid.tissue_pressure_Pa is not None:
-            raise ValueError("fluid.tissue_pressure_Pa does not apply to case = "
-                             "'invitro-shell': its water core's pressure is a result (the area "
-                             "constraint's multiplier) plus shell.pre_pressure_Pa")
+        if shelled and self.fluid.tissue_pressure_Pa is not None:
+            which = ("case = 'invitro-shell'" if self.case == "invitro-shell"
+                     else "case = 'invitro-3d' with tube3d.body = 'shell'")
+            raise ValueError(f"fluid.tissue_pressure_Pa does not apply to {which}: its water "
+                             "core's pressure is a result (the area or volume constraint's "
+                             "multiplier) plus shell.pre_pressure_Pa")
         if (self.case == "palate" and self.fluid.tissue_pressure_Pa is not None
                 and self.palate.reference_pressure_Pa is not None):
             raise ValueError("fluid.tissue_pressure_Pa and palate.reference_pressure_Pa both "

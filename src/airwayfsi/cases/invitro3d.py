@@ -188,12 +188,15 @@ class Tube3DCase(Case):
         return float(sum(f.flow_rate_m3_s for f in flows))
 
     def sweep_report(self, result: SweepResult) -> dict[str, Any]:
-        """The strips at the last converged Δp (``tube3d``) and its small-deformation
-        check."""
+        """The strips at the last converged Δp (``tube3d``), its small-deformation check and,
+        for the shell, its ``water_core``."""
         if self.last is None:
             return {}
-        check = self.deformation_check(self.solid_state(self.as_coupled(self.last)))
-        return {"small_deformation": {"pressure_drop_Pa": self.last.pressure_drop_Pa,
+        state = self.solid_state(self.as_coupled(self.last))
+        check = self.deformation_check(state)
+        core = ({"water_core": self.water_core(state)} if self.config.tube3d.body == "shell"
+                else {})
+        return {**core, "small_deformation": {"pressure_drop_Pa": self.last.pressure_drop_Pa,
                                       **{k: v for k, v in check.items() if k != "warnings"}},
                 "warnings": [f"at Δp = {self.last.pressure_drop_Pa:g} Pa: {m}"
                              for m in check["warnings"]],
@@ -241,11 +244,12 @@ class Tube3DCase(Case):
         gap), with the ``[validity]`` thresholds and a warning for each exceeded; the strain
         is not evaluated in 3D."""
         v = self.config.validity
-        u = np.asarray(state.displacement)[self.solid.basis_u.nodal_dofs]
-        mag = np.linalg.norm(u, axis=0)
+        b = self.solid.basis_u
+        dofs = np.hstack([b.nodal_dofs, b.edge_dofs])  # every P2 node
+        mag = np.linalg.norm(np.asarray(state.displacement)[dofs], axis=0)
         i = int(np.argmax(mag))
         umax = float(mag[i])
-        where = self.solid.basis_u.doflocs[:, self.solid.basis_u.nodal_dofs[0, i]]
+        where = b.doflocs[:, dofs[0, i]]
         thickness = float(self.thickness()[1][0])
         gap = float(np.min(self.strips.h_rest_m))
         ratio, gap_ratio = umax / thickness, umax / gap
@@ -278,7 +282,6 @@ class Tube3DCase(Case):
         if self.last is None:
             return {"warnings": []}
         w = self.strips
-        u = state.displacement[self.solid.basis_u.nodal_dofs]
         body = self.config.tube3d.body
         core = {"water_core": self.water_core(state)} if body == "shell" else {}
         check = self.deformation_check(state)
@@ -287,7 +290,7 @@ class Tube3DCase(Case):
             "body": body, "thickness_m": float(self.thickness()[1][0]),
             "length_m": w.width_m, "n_strips": w.n_strips, "strip_width_m": w.strip_width_m,
             "stations_per_strip": int(w.x_m.size), "supports": list(CLAMPED),
-            "max_displacement_m": float(np.max(np.linalg.norm(u, axis=0))),
+            "max_displacement_m": check["max_displacement_m"],
             "strips": {k: np.asarray(v).tolist() for k, v in self.strip_table(self.last).items()},
         }, "warnings": check["warnings"]}
 

@@ -226,6 +226,7 @@ class NewtonStrategy:
     #: ``krylov_products``.
     krylov_rtol: float = 1e-8
     krylov_products: int = field(default=0, init=False)
+    krylov_unconverged: int = field(default=0, init=False)
     _jac: FloatArray | None = field(default=None, init=False, repr=False)
     _prev: tuple[FloatArray, FloatArray] | None = field(default=None, init=False, repr=False)
 
@@ -263,9 +264,9 @@ class NewtonStrategy:
         Newton step)."""
 
     def _krylov(self, jac: LinearOperator, r: FloatArray) -> FloatArray:
-        """``J⁻¹ r`` by restarted GMRES (an inexact Newton step: after 200 products without
-        reaching ``krylov_rtol`` the best iterate is the step, which the caller's convergence
-        test judges like any other)."""
+        """``J⁻¹ r`` by restarted GMRES (4 cycles of 50; an inexact Newton step: a step that
+        does not reach ``krylov_rtol`` is counted in ``krylov_unconverged`` and taken, the
+        caller's convergence test judging it like any other)."""
         count = [0]
 
         def product(v: FloatArray) -> FloatArray:
@@ -273,8 +274,9 @@ class NewtonStrategy:
             return np.asarray(jac.matvec(v))
 
         op = LinearOperator(jac.shape, matvec=product, dtype=float)
-        step, _ = gmres(op, r, rtol=self.krylov_rtol, atol=0.0, restart=50, maxiter=4)
+        step, info = gmres(op, r, rtol=self.krylov_rtol, atol=0.0, restart=50, maxiter=4)
         self.krylov_products += count[0]
+        self.krylov_unconverged += int(info != 0)
         return np.asarray(step)
 
 

@@ -17,14 +17,14 @@ from .base import Solid
 
 
 def max_displacement(solid: Solid, displacement: FloatArray) -> float:
-    """Largest displacement magnitude ``|u|`` (m) over the displacement nodes (vertices and,
-    for P2, mid-edge nodes)."""
+    """Largest displacement magnitude ``|u|`` (m, every component: 2 in 2D, 3 in 3D) over the
+    displacement nodes (vertices and, for P2, mid-edge nodes: facet dofs in 2D, edge dofs in
+    3D)."""
     b = solid.basis_u
     u = np.asarray(displacement)
-    mag = np.hypot(u[b.nodal_dofs[0]], u[b.nodal_dofs[1]])
-    if b.facet_dofs.size:
-        mag = np.concatenate([mag, np.hypot(u[b.facet_dofs[0]], u[b.facet_dofs[1]])])
-    return float(np.max(mag))
+    mags = [np.linalg.norm(u[dofs], axis=0)
+            for dofs in (b.nodal_dofs, b.facet_dofs, b.edge_dofs) if dofs.size]
+    return float(np.max(np.concatenate(mags)))
 
 
 def max_principal_strain(solid: Solid, displacement: FloatArray) -> float:

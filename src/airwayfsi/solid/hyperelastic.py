@@ -789,11 +789,11 @@ class _EquilibratedLU:
     The idea of :meth:`LinearElasticSolid._factorise`: in SI units the blocks of the mixed
     system differ by many orders of magnitude. A symmetric ordering with diagonal pivots is
     tried first (the tangent is symmetric up to the load stiffness), checked on a random
-    right-hand side (relative residual ≤ 1e-10, or normwise backward error ≤ 1e-14 for an
-    ill-conditioned tangent such as the thin latex ring's, whose relative residual sits at the
-    round-off floor), then partial pivoting. The equilibrated variables ``y = D^{-1} dx``
-    (every row and column of ``D K D`` has largest entry 1) are where the line search
-    measures corrections, whatever the units of the unknowns.
+    right-hand side (relative residual ≤ 1e-10, or for an ill-conditioned tangent such as the
+    thin latex ring's, whose relative residual sits at the round-off floor, ≤ 1e-8 with a
+    componentwise backward error ≤ 1e-12), then partial pivoting. The equilibrated variables
+    ``y = D^{-1} dx`` (every row and column of ``D K D`` has largest entry 1) are where the
+    line search measures corrections, whatever the units of the unknowns.
     """
 
     def __init__(self, K: sp.spmatrix) -> None:
@@ -812,8 +812,9 @@ class _EquilibratedLU:
             x = lu.solve(b)
             # the relative residual, or for an ill-conditioned tangent (the thin latex ring:
             # a relative residual at the round-off floor ‖A‖‖x‖ε) the normwise backward error
-            if (np.linalg.norm(scaled @ x - b) <= 1e-10 * np.linalg.norm(b)
-                    or backward_error(scaled, x, b) <= 1e-14):
+            res = np.linalg.norm(scaled @ x - b)
+            if res <= 1e-10 * np.linalg.norm(b) or (res <= 1e-8 * np.linalg.norm(b)
+                                                    and backward_error(scaled, x, b) <= 1e-12):
                 return lu
         except RuntimeError:
             pass

@@ -282,12 +282,14 @@ class _PermutedLU:
 
 
 def backward_error(matrix: sp.spmatrix, x: np.ndarray, b: np.ndarray) -> float:
-    """The normwise backward error ``‖b − A x‖∞ / (‖A‖∞ ‖x‖∞ + ‖b‖∞)`` of a solution ``x``
-    of ``A x = b``: of the order of the machine epsilon for a backward-stable solve, however
-    ill-conditioned ``A`` is."""
-    r = np.abs(b - matrix @ x).max()
-    a = float(abs(matrix).sum(axis=1).max())
-    return float(r / (a * np.abs(x).max() + np.abs(b).max()))
+    """The componentwise (Oettli–Prager) backward error ``maxᵢ |b − A x|ᵢ / (|A| |x| + |b|)ᵢ``
+    of a solution ``x`` of ``A x = b``: the smallest relative perturbation of each entry of
+    ``A`` and ``b`` that makes ``x`` exact. Of the order of the machine epsilon for a stable
+    solve however ill-conditioned ``A`` is, and unlike the normwise measure not hidden by a
+    few large entries of ``x``."""
+    r = np.abs(b - matrix @ x)
+    scale = abs(matrix) @ np.abs(x) + np.abs(b)
+    return float(np.max(r / np.where(scale > 0.0, scale, 1.0)))
 
 
 def interface_last_ordering(matrix: sp.spmatrix, last: np.ndarray,
@@ -522,10 +524,12 @@ class LinearElasticSolid:
                                            options={"SymmetricMode": True}), order)
                 if np.linalg.norm(scaled @ ordered.solve(b) - b) <= 1e-10 * np.linalg.norm(b):
                     return ordered
-                if last.size == 0 and backward_error(scaled, ordered.solve(b), b) <= 1e-14:
+                x = ordered.solve(b)
+                if last.size == 0 and (np.linalg.norm(scaled @ x - b) <= 1e-8 * np.linalg.norm(b)
+                                       and backward_error(scaled, x, b) <= 1e-12):
                     # an ill-conditioned system (the thin 3D shell: relative residual 1.4e-10
                     # at the round-off floor ‖A‖‖x‖ε, which refinement does not lower) solved
-                    # stably (normwise backward error 1e-20): keep the nested dissection,
+                    # stably (componentwise backward error 1e-14): keep the nested dissection,
                     # whose factorisation takes 5 s where the minimum-degree one takes 76 s
                     return ordered
             except RuntimeError:

@@ -109,7 +109,7 @@ def test_shell_tube_in_plane_strain_converges_to_the_2d_ring() -> None:
     converge to each other (the curved tetrahedra's isoparametric space does not hold the 2D
     P2 field exactly). Measured at k = 1, 2: u_y at the top 2.6e-3, 1.0e-3 of the largest |u|
     (order 1.4); RMS 1.0e-3, 4.8e-4 (order 1.05); the water pressures 1.7e-3, 1.4e-3 apart
-    (k = 4: 1.6e-3 max, 2.1e-4 RMS, 5.9e-4)."""
+    (measured once at k = 4, not run here: 1.6e-3 max, 2.1e-4 RMS, 5.9e-4)."""
     (t1, r1, p1), (t2, r2, p2) = plane_strain_difference(1), plane_strain_difference(2)
     assert t2 < 1.2e-3 and r2 < 6e-4 and max(p1, p2) < 2e-3
     assert np.log2(t1 / t2) > 1.2

@@ -39,7 +39,7 @@ from ..io.results import ExtraFiles
 from ..solid import ElasticMaterial, FilledCavitySolid, SolidState
 from ..solid.linear3d import LinearElasticSolid3D
 from .base import Case, check_mesh_budget, coupling_settings, make_cache, make_fluid
-from .invitro_shell import ring_section_mesh
+from .invitro_shell import linear_core, ring_section_mesh
 
 #: The end faces and the cradle: the tube's clamped boundaries.
 CLAMPED = ("clamped", "end_lo", "end_hi")
@@ -99,15 +99,12 @@ class Tube3DCase(Case):
         if not isinstance(solid, FilledCavitySolid):
             return {}
         p0 = self.config.shell.pre_pressure_Pa
-        v0 = solid.cavity_volume()
-        sealed = p0 * solid.area_compliance_m2_Pa * self.displacement_scale
-        u = state.displacement
-        deformed = solid.cavity_volume(u)
-        return {"pressure_Pa": p0 + float(state.cavity_pressure_Pa or 0.0),
-                "pre_pressure_Pa": p0, "volume_rest_m3": v0, "volume_sealed_m3": v0 + sealed,
-                "linearised_volume_change_after_sealing_m3": solid.area_change(u) - sealed,
-                "deformed_volume_m3": deformed,
-                "deformed_volume_change_relative": (deformed - v0 - sealed) / v0}
+        c = linear_core(solid, state, p0, self.displacement_scale, solid.cavity_volume)
+        return {"pressure_Pa": c.pressure_Pa, "pre_pressure_Pa": p0,
+                "volume_rest_m3": c.rest, "volume_sealed_m3": c.sealed,
+                "linearised_volume_change_after_sealing_m3": c.change_after_sealing,
+                "deformed_volume_m3": c.deformed,
+                "deformed_volume_change_relative": c.deformed_change_relative}
 
     def solve_strips(self, pressure_drop_Pa: float | None = None,
                      initial_state_m: np.ndarray | None = None) -> StripSolution:

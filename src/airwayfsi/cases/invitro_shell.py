@@ -25,6 +25,7 @@ linearised area change.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -89,22 +90,47 @@ class InVitroShellCase(Case):
                     "deformed_area_change_relative":
                         (deformed - cavity.area_sealed_m2) / cavity.area_sealed_m2}
         assert isinstance(solid, FilledCavitySolid)
-        a0 = solid.cavity_area()
-        # the built ring's compliance, scaled for a case reconfigured to another E
-        sealed = p0 * solid.area_compliance_m2_Pa * self.displacement_scale
-        change = solid.area_change(state.displacement)
-        deformed = solid.cavity_area(state.displacement)
-        return {"pressure_Pa": p0 + float(state.cavity_pressure_Pa or 0.0),
-                "pre_pressure_Pa": p0,
-                "area_rest_m2": a0,
-                "area_sealed_m2": a0 + sealed,
-                "linearised_area_change_after_sealing_m2": change - sealed,
-                "deformed_area_m2": deformed,
-                "deformed_area_change_relative": (deformed - a0 - sealed) / a0}
+        c = linear_core(solid, state, p0, self.displacement_scale, solid.cavity_area)
+        return {"pressure_Pa": c.pressure_Pa, "pre_pressure_Pa": p0,
+                "area_rest_m2": c.rest, "area_sealed_m2": c.sealed,
+                "linearised_area_change_after_sealing_m2": c.change_after_sealing,
+                "deformed_area_m2": c.deformed,
+                "deformed_area_change_relative": c.deformed_change_relative}
 
     def report(self, solution: CoupledSolution, state: SolidState) -> dict[str, Any]:
         """The in-vitro entries plus ``water_core`` (:meth:`water_core`)."""
         return {**super().report(solution, state), "water_core": self.water_core(state)}
+
+
+@dataclass(frozen=True)
+class LinearCore:
+    """The water core of a linear ring or tube in a solid state (:func:`linear_core`): its
+    pressure (Pa), its area (m², 2D) or volume (m³, 3D) at rest and when sealed, the
+    linearised change after sealing (zero to round-off), the deformed P2 core's measure and
+    its relative change from the sealed one."""
+
+    pressure_Pa: float
+    rest: float
+    sealed: float
+    change_after_sealing: float
+    deformed: float
+    deformed_change_relative: float
+
+
+def linear_core(solid: FilledCavitySolid, state: SolidState, pre_pressure_Pa: float,
+                displacement_scale: float,
+                measure: Callable[[np.ndarray | None], float]) -> LinearCore:
+    """:class:`LinearCore` of ``state``: the water's pressure is the pre-pressure plus the
+    constraint's multiplier; the sealed measure the rest one plus ``p₀ s`` (the built solid's
+    compliance ``s`` times ``displacement_scale``, for a case reconfigured to another E);
+    ``measure`` is :meth:`~airwayfsi.solid.FilledCavitySolid.cavity_area` (2D) or
+    :meth:`~airwayfsi.solid.FilledCavitySolid.cavity_volume` (3D)."""
+    rest = measure(None)
+    sealed = pre_pressure_Pa * solid.area_compliance_m2_Pa * displacement_scale
+    deformed = measure(state.displacement)
+    return LinearCore(pre_pressure_Pa + float(state.cavity_pressure_Pa or 0.0), rest,
+                      rest + sealed, solid.area_change(state.displacement) - sealed, deformed,
+                      (deformed - rest - sealed) / rest)
 
 
 def ring_section_mesh(config: Config, geometry: InVitroShellGeometry,

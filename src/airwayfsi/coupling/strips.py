@@ -41,7 +41,7 @@ from ..solid import FilledCavitySolid, SolidState
 from ..solid.linear3d import LinearElasticSolid3D
 from .iteration import CouplingSettings
 from .relaxation import AitkenRelaxation, Relaxation
-from .walls import LinearFEWall, check_operator
+from .walls import LinearFEWall, check_operator, unit_pressure_load
 
 __all__ = ["StripSolution", "StripWall", "solve_strips", "strip_jacobian_operator"]
 
@@ -138,9 +138,7 @@ class StripWall(LinearFEWall):
                                       shape=(n, solid.ndofs_u))
         self.load_operator = solid.band_pressure_operator(boundary, self.x_m, edges).tocsc()
         self.reference_pressure_Pa = float(reference_pressure_Pa)
-        self.reference_load = np.zeros(solid.ndofs)
-        for name in reference_boundaries:
-            self.reference_load += solid.pressure_load(name, lambda x, y: np.ones_like(x))
+        self.reference_load = unit_pressure_load(solid, reference_boundaries)
         self._d_ref: FloatArray | None = None
         self.tissue_pressure_Pa = 0.0
         self.operator = operator

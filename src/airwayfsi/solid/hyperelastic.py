@@ -128,7 +128,7 @@ from .linear import (
     FACET_INTORDER,
     ElasticMaterial,
     RoundoffIsoparametricMapping,
-    backward_error,
+    accurate_solution,
     hat_weights,
     lame_parameters,
 )
@@ -809,12 +809,8 @@ class _EquilibratedLU:
             lu = splu(scaled, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                       options={"SymmetricMode": True})
             b = np.random.default_rng(0).standard_normal(scaled.shape[0])
-            x = lu.solve(b)
-            # the relative residual, or for an ill-conditioned tangent (the thin latex ring:
-            # a relative residual at the round-off floor ‖A‖‖x‖ε) the normwise backward error
-            res = np.linalg.norm(scaled @ x - b)
-            if res <= 1e-10 * np.linalg.norm(b) or (res <= 1e-8 * np.linalg.norm(b)
-                                                    and backward_error(scaled, x, b) <= 1e-12):
+            # an ill-conditioned tangent (the thin latex ring) passes on its backward error
+            if accurate_solution(scaled, lu.solve(b), b):
                 return lu
         except RuntimeError:
             pass

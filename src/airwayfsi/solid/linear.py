@@ -281,6 +281,19 @@ class _PermutedLU:
         return x
 
 
+def accurate_solution(matrix: sp.spmatrix, x: np.ndarray, b: np.ndarray,
+                      ill_conditioned: bool = True) -> bool:
+    """Whether ``x`` solves ``A x = b`` well enough to trust the factors behind it: a relative
+    residual ≤ 1e-10, or (``ill_conditioned``) one ≤ 1e-8 at the round-off floor ‖A‖‖x‖ε of
+    an ill-conditioned system with a componentwise backward error ≤ 1e-12
+    (:func:`backward_error`: stable)."""
+    res = float(np.linalg.norm(matrix @ x - b))
+    rhs = float(np.linalg.norm(b))
+    if res <= 1e-10 * rhs:
+        return True
+    return ill_conditioned and res <= 1e-8 * rhs and backward_error(matrix, x, b) <= 1e-12
+
+
 def backward_error(matrix: sp.spmatrix, x: np.ndarray, b: np.ndarray) -> float:
     """The componentwise (Oettli–Prager) backward error ``maxᵢ |b − A x|ᵢ / (|A| |x| + |b|)ᵢ``
     of a solution ``x`` of ``A x = b``: the smallest relative perturbation of each entry of
@@ -522,15 +535,11 @@ class LinearElasticSolid:
                 ordered = _PermutedLU(splu(scaled[order][:, order].tocsc(),
                                            permc_spec="NATURAL", diag_pivot_thresh=0.0,
                                            options={"SymmetricMode": True}), order)
-                if np.linalg.norm(scaled @ ordered.solve(b) - b) <= 1e-10 * np.linalg.norm(b):
-                    return ordered
-                x = ordered.solve(b)
-                if last.size == 0 and (np.linalg.norm(scaled @ x - b) <= 1e-8 * np.linalg.norm(b)
-                                       and backward_error(scaled, x, b) <= 1e-12):
-                    # an ill-conditioned system (the thin 3D shell: relative residual 1.4e-10
-                    # at the round-off floor ‖A‖‖x‖ε, which refinement does not lower) solved
-                    # stably (componentwise backward error 1e-14): keep the nested dissection,
-                    # whose factorisation takes 5 s where the minimum-degree one takes 76 s
+                # without interface dofs last (the 3D solid) an ill-conditioned system (the
+                # thin 3D shell: relative residual 1.4e-10 at the round-off floor, which
+                # refinement does not lower) solved stably (componentwise backward error
+                # 1.6e-14) keeps the nested dissection: 5 s where minimum degree takes 76 s
+                if accurate_solution(scaled, ordered.solve(b), b, last.size == 0):
                     return ordered
             except RuntimeError:
                 pass

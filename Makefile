@@ -1,6 +1,7 @@
 # airwayfsi — quick start:  make run   |   make test
 # Both create a virtual environment in .venv, install the package into it, and install the
-# Debian runtime libraries that gmsh's wheel needs when `import gmsh` fails (needs root or sudo).
+# Debian runtime libraries that gmsh's wheel needs when `import gmsh` fails (needs root or sudo),
+# and compile the RNS/P numba kernels into their on-disk cache (`airwayfsi compile`).
 
 PYTHON ?= python3
 VENV   ?= .venv
@@ -23,6 +24,7 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	  $$SUDO apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $(GMSH_DEBS); \
 	  $(BIN)/python -c "import gmsh"; }
+	$(BIN)/airwayfsi compile
 	touch $@
 
 install: $(VENV)/.installed

@@ -1,7 +1,7 @@
 """Command-line interface: a thin shell over the public API.
 
 ``airwayfsi run``, ``sweep``, ``fluid``, ``study``, ``pcrit``, ``surgery``, ``reproduce``,
-``init``. Exit status: 0 done;
+``init``, ``compile``. Exit status: 0 done;
 2 bad input, or an output path that may not be written (nothing is written); 3 a failed solve,
 or a sweep/study in which no point converged; 4 a sweep/study in which some points failed (all
 results written). Every result directory is checked before any computation and written
@@ -961,6 +961,23 @@ def reproduce(
     console.print(f"report written to {out / 'report.html'} ({time.perf_counter() - t0:.1f} s)")
     if numbers["skipped"]:
         raise typer.Exit(PARTIAL_EXIT_CODE)
+
+
+@app.command(name="compile")
+def compile_() -> None:
+    """Compile the RNS/P numba kernels into numba's on-disk cache (``make install`` does it).
+
+    The first RNS/P solve of every later process then loads them (about 0.3 s) instead of
+    compiling them (about 3 s).
+    """
+    from .fluid.rnsp.kernels import compile_kernels
+
+    with _guard():
+        for k in compile_kernels():
+            how = "loaded from the cache" if k.from_cache else "compiled"
+            where = (f"cached in {k.cache_path}" if k.cache_path
+                     else "not cached: no writable cache location (compiled in every process)")
+            console.print(f"{k.name}: {how} in {k.seconds:.2f} s, {where}")
 
 
 @app.command()

@@ -209,3 +209,18 @@ def test_a_converged_flow_rate_is_held_to_the_solids_accuracy() -> None:
     for s, ref in zip(held, states(True), strict=True):
         assert s.fluid.flow_rate_m3_s == pytest.approx(ref.fluid.flow_rate_m3_s, rel=1e-9)
         assert narrowing(s) == pytest.approx(narrowing(ref), rel=1e-9)
+
+
+def test_chord_iterations_are_judged_by_their_corrections() -> None:
+    """The palate at Table 1 with the neo-Hookean solid and the case's own Aitken coupling
+    (the reproduction's comparison): 12 coupling iterations, a solid solve each, 5 tangent
+    factorisations in all. The chord iterations hand over to Newton when a correction is not
+    0.7 times the last one; judged on the relative residual instead (whose volumetric part
+    stays near 1 after the first correction of a new load) they took 9."""
+    case = af.build_case(config_from_dict({"case": "palate",
+                                           "material": {"model": "neo-hookean"}}))
+    sol = case.solve()
+    wall = case.wall
+    assert isinstance(wall, HyperelasticWall)
+    assert sol.converged and sol.iterations == 12 and wall.solves == 12
+    assert case.solid.factorizations <= 5  # type: ignore[attr-defined]

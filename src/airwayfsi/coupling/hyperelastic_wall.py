@@ -71,9 +71,9 @@ class HyperelasticWall(DeformedInterface):
     newton : NewtonSettings, optional
         The solid's Newton settings (default: the solid's, reusing the last factorised
         tangent across solves, :attr:`~airwayfsi.solid.hyperelastic.NewtonSettings.
-        reuse_tangent`, while each chord iteration lowers the residual by 0.7 or more, up to
-        30 of them: on the palate at Table 1, 9 factorisations instead of 27 with the tangent
-        rebuilt at every solve, and 1.5 s instead of 3.4 s, ``benchmarks/RESULTS.md`` §6).
+        reuse_tangent`, while each chord correction is at most 0.7 times the last, up to
+        30 of them: on the palate at Table 1, 5 factorisations for its 12 responses instead
+        of 27 with the tangent rebuilt at every solve, ``benchmarks/RESULTS.md`` §6).
 
     Attributes
     ----------

@@ -593,11 +593,13 @@ class NewtonSettings:
         Halvings of the load step after failures, below the initial ``1/n_steps``.
     reuse_tangent
         Before Newton, iterate with the last factorised tangent (chord iterations, a
-        back-substitution each) while each one lowers the relative residual by at least
-        ``chord_contraction``, at most ``max_chord`` of them; the first that does not hands
-        over to Newton from the best state. For a sequence of nearby solves (a coupling
-        iteration changes the load a little) most of them then need no factorisation. The
-        acceptance criteria are Newton's.
+        back-substitution each) while each correction ``K₀⁻¹R`` is at most
+        ``chord_contraction`` times the last one (in the equilibrated variables of the
+        factorisation: the contraction of the simplified-Newton map), at most ``max_chord``
+        of them; the first that is not (or a step that inverts an element) hands over to
+        Newton from the state of smallest relative residual. For a sequence of nearby
+        solves (a coupling iteration changes the load a little) most of them then need no
+        factorisation. The acceptance criteria are Newton's.
     """
 
     residual_rtol: float = 1e-10
@@ -1531,8 +1533,20 @@ class HyperelasticSolid:
         lu, tol = self._chord_lu
         free = self._free
         nu = self.ndofs_u
+        best = ev
+        last: float | None = None
         for _ in range(settings.max_chord):
             y = lu.scaled_solve(-ev.residual[free], refine=False)
+            # the contraction of the simplified-Newton map, measured on its corrections in
+            # the equilibrated variables (Deuflhard), not on the relative residual: in the
+            # mixed u–p solid the first correction after a load change settles the forces
+            # but leaves the volumetric constraint's second-order error, whose relative
+            # residual stays near 1 (the palate: 0.5 → 0.96 → 0.02) while the corrections
+            # shrink 300-fold
+            size = float(np.linalg.norm(y))
+            if last is not None and size > settings.chord_contraction * last:
+                return best, False
+            last = size
             dx = np.zeros(self.ndofs)
             dx[free] = lu.d * y
             inc = _relative_increment(ev.x[:nu], dx[:nu])
@@ -1543,11 +1557,12 @@ class HyperelasticSolid:
             if ev.relative <= tol and inc <= settings.increment_rtol:
                 return ev, True
             trial = self._evaluate(ev.x + dx, t, new, old, floor)
-            if (isinstance(trial, _Inversion)
-                    or trial.relative > settings.chord_contraction * ev.relative):
-                return ev, False
+            if isinstance(trial, _Inversion):
+                return best, False
             ev = trial
-        return ev, False
+            if ev.relative < best.relative:
+                best = ev
+        return best, False
 
     def _newton(self, x0: np.ndarray, t: float, new: _LoadGroup, old: _LoadGroup,
                 floor: float, settings: NewtonSettings) -> _Outcome:

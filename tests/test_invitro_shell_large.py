@@ -155,3 +155,23 @@ def test_bad_large_deformation_shell_input_is_refused() -> None:
     cavity = HyperelasticCavity(solid, "cavity", max_iterations=1)
     with pytest.raises(af.SolveError, match="pressure was not found in 1 iterations"):
         cavity.solve((PressureLoad("wetted", -2.0, True),))
+
+
+def test_the_water_pressure_is_found_in_few_solid_solves_along_a_sweep() -> None:
+    """The reproduction's nine Δp (1–600 Pa), each from the last state: 2.4 solid solves per
+    coupling iteration (measured 164 for 69; 3.7 with the last pressure as each solve's first
+    trial and the chord slope alone), the narrowings those of that iteration (to the 8 digits
+    it printed)."""
+    case = af.build_case(config_from_dict(LARGE))
+    cavity = cavity_of(case)
+    last = None
+    out = []
+    for dp in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 600.0):
+        last = case.solve(dp, None if last is None else last.state_m)
+        assert last.converged
+        out.append(narrowing(last))
+    its = cavity.pressure_iterations
+    assert len(its) >= 9 and sum(its) / len(its) <= 2.5
+    assert max(its) <= 6
+    assert out == pytest.approx([0.02187232, 0.03652792, 0.06320914, 0.0887817, 0.11917505,
+                                 0.16762678, 0.21129861, 0.26127021, 0.35050363], rel=1e-6)

@@ -1,7 +1,7 @@
 # airwayfsi — quick start:  make run   |   make test
 # Both create a virtual environment in .venv, install the package into it, and install the
 # Debian runtime libraries that gmsh's wheel needs when `import gmsh` fails (needs root or sudo),
-# and compile the RNS/P numba kernels into their on-disk cache (`airwayfsi compile`).
+# and compile the numba kernels into their on-disk cache (`airwayfsi compile`).
 
 PYTHON ?= python3
 VENV   ?= .venv

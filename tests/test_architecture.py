@@ -24,7 +24,7 @@ LAYERS: dict[str, int] = {
     "_version": 0, "_types": 0, "errors": 0, "constants": 0,
     "config": 1, "cache": 1,
     "geometry": 2, "solid": 2, "fluid": 2,
-    "coupling": 3,
+    "coupling": 3, "kernels": 3,
     "plotting": 4,
     "io": 5,
     "cases": 6,

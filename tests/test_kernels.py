@@ -1,4 +1,4 @@
-"""The RNS/P numba kernels compiled ahead of use (``airwayfsi compile``, run by ``make
+"""The numba kernels compiled ahead of use (``airwayfsi compile``, run by ``make
 install``): a later process loads them from the cache instead of compiling them."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from airwayfsi.cli import app
-from airwayfsi.fluid.rnsp.kernels import KERNELS, compile_kernels
+from airwayfsi.kernels import KERNELS, compile_kernels
 
 CHILD = """
 import json
-from airwayfsi.fluid.rnsp.kernels import compile_kernels
+from airwayfsi.kernels import compile_kernels
 print(json.dumps([k.__dict__ for k in compile_kernels()]))
 """
 

@@ -88,3 +88,31 @@ def test_the_pairwise_and_r_tree_searches_find_the_same_closest_points() -> None
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
     on_vertex = pairwise[1][-35:]
     assert np.all(on_vertex == 0.0)
+
+
+def test_the_numba_and_numpy_pairwise_searches_find_the_same_segments() -> None:
+    """The compiled pairwise search (:mod:`airwayfsi.geometry._numba_polygon`: bounding boxes
+    passed over, each point started from the last one's segment) against the NumPy one it
+    replaces: the same segment for random points, for ordered stations near the wall, and for
+    points exactly on its vertices (two equally near segments: the first)."""
+    from airwayfsi.geometry import polygon
+
+    rng = np.random.default_rng(11)
+    x = np.linspace(0.0, 1.0, 121)
+    line = np.vstack([x, 0.1 * np.sin(9 * x)])
+    s = np.linspace(-0.1, 1.1, 150)
+    sets = [rng.uniform(-0.2, 1.2, (2, 300)), np.vstack([s, 0.1 * np.sin(9 * s) + 0.01]),
+            line[:, ::-1].copy(), line[:, 1:-1] + [[0.0], [0.05]]]
+    a, ab = line[:, :-1], np.diff(line, axis=1)
+    ll = np.maximum(np.sum(ab * ab, axis=0), 1e-300)
+    for pts in sets:
+        np.testing.assert_array_equal(polygon._nearest_segments_numba(pts, a, ab, ll),
+                                      polygon._nearest_segments_pairwise(pts, a, ab, ll))
+    # a closed-ish wall folded back on itself (many overlapping bounding boxes)
+    t = np.linspace(0.0, 2 * np.pi, 90)
+    fold = np.vstack([np.cos(t) * (1 + 0.3 * np.cos(5 * t)), np.sin(t)])
+    a, ab = fold[:, :-1], np.diff(fold, axis=1)
+    ll = np.maximum(np.sum(ab * ab, axis=0), 1e-300)
+    pts = rng.uniform(-1.5, 1.5, (2, 400))
+    np.testing.assert_array_equal(polygon._nearest_segments_numba(pts, a, ab, ll),
+                                  polygon._nearest_segments_pairwise(pts, a, ab, ll))

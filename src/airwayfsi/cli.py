@@ -925,7 +925,8 @@ def reproduce(
              "separated region against the jet and Bernoulli (about a minute per Δp).")]
     = False,
     parallel: Annotated[bool, typer.Option(
-        help="Run the setup-as-built section in a second process (with two or more CPUs).")]
+        help="Run the setup-as-built section and the scan over E in a second process (with "
+             "two or more CPUs).")]
     = True,
     shell3d: Annotated[bool, typer.Option(
         help="Add the 3D latex tube around its water core to the setup-as-built section "
@@ -965,12 +966,12 @@ def reproduce(
 
 @app.command(name="compile")
 def compile_() -> None:
-    """Compile the RNS/P numba kernels into numba's on-disk cache (``make install`` does it).
+    """Compile the numba kernels into numba's on-disk cache (``make install`` does it).
 
-    The first RNS/P solve of every later process then loads them (about 0.3 s) instead of
-    compiling them (about 3 s).
+    Every later process then loads them (the RNS/P march, its tangent, the exact walls'
+    nearest-segment search) instead of compiling them on first use.
     """
-    from .fluid.rnsp.kernels import compile_kernels
+    from .kernels import compile_kernels
 
     with _guard():
         for k in compile_kernels():

@@ -71,9 +71,10 @@ class HyperelasticWall(DeformedInterface):
     newton : NewtonSettings, optional
         The solid's Newton settings (default: the solid's, reusing the last factorised
         tangent across solves, :attr:`~airwayfsi.solid.hyperelastic.NewtonSettings.
-        reuse_tangent`, while each chord correction is at most 0.7 times the last, up to
-        30 of them: on the palate at Table 1, 5 factorisations for its 12 responses instead
-        of 27 with the tangent rebuilt at every solve, ``benchmarks/RESULTS.md`` §6).
+        reuse_tangent`, while each chord correction is at most 0.7 times the last (0.3
+        with a ``cavity``), up to 30 of them: on the palate at Table 1, 5 factorisations
+        for its 12 responses instead of 27 with the tangent rebuilt at every solve,
+        ``benchmarks/RESULTS.md`` §6).
 
     Attributes
     ----------
@@ -106,8 +107,13 @@ class HyperelasticWall(DeformedInterface):
         self.reference_pressure_Pa = float(reference_pressure_Pa)
         self.reference_boundaries = tuple(reference_boundaries)
         self.load_steps = int(load_steps)
-        self.newton = (replace(solid.newton, reuse_tangent=True, chord_contraction=0.7,
-                               max_chord=30) if newton is None else newton)
+        # a thin ring around its water core: its small tangent factorises in a few ms, less
+        # than the chord steps its slow contraction would take (the nine-Δp sweep of the
+        # 0.3 mm neo-Hookean shell 3.3 s with 0.7, 2.8 s with 0.3; benchmarks/RESULTS.md §12)
+        contraction = 0.7 if cavity is None else 0.3
+        self.newton = (replace(solid.newton, reuse_tangent=True,
+                               chord_contraction=contraction, max_chord=30)
+                       if newton is None else newton)
         if cavity is not None and cavity.solid is not solid:
             raise ValueError("the cavity must be of the wall's solid")
         self.cavity = cavity

@@ -22,11 +22,11 @@ checks each qualitative claim of the paper's sections 3–4 from the computed nu
 figure (CSV), plus ``numbers.json`` (the key numbers, for regression tests). Everything is
 deterministic for a given state of the operator cache (a cached compliance operator and a
 direct solve agree to round-off). With ``settings.parallel`` (and two or more CPUs) the
-setup-as-built section runs in a second process from the start, both processes' BLAS on one
-thread (a reduction order of its own: the numbers of one process to round-off, measured
-1.8e-14, except where a branch ends at a fold: the velum's clinical Pcrit on the exact wall,
-−176.93 or −176.85 Pa with an operator computed on one BLAS thread or two). Progress is
-reported through a callback.
+setup-as-built section and the in-vitro scan over E with both solids run in a second process
+from the start, both processes' BLAS on one thread (a reduction order of its own: the
+numbers of one process to round-off, measured 1.8e-14, except where a branch ends at a fold:
+the velum's clinical Pcrit on the exact wall, −176.93 or −176.85 Pa with an operator
+computed on one BLAS thread or two). Progress is reported through a callback.
 """
 
 from __future__ import annotations
@@ -61,17 +61,22 @@ from .runs import (
     QUICK,
     ApneaRun,
     CaseRun,
+    ModuliJob,
     ReproduceSettings,
     SolidModelComparison,
     apnea,
+    moduli_job,
     run_case,
     sensitivity,
     solid_model_comparison,
 )
-from .setup import SetupAsBuilt, SetupJob, setup_job
+from .setup import SetupAsBuilt, VariantsJob, setup_job, setup_summary, variants_job
 
 __all__ = ["QUICK", "CaseRun", "Claim", "ReproduceSettings", "SolidModelComparison",
            "reproduce"]
+
+#: The label of the paper's in-vitro case with Bernoulli flow.
+IN_VITRO = "in-vitro, Bernoulli"
 
 
 def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
@@ -89,11 +94,16 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
     say = progress or (lambda _msg: None)
     t_start = time.perf_counter()
     base = {"mesh": dict(settings.mesh)} if settings.mesh else {}
-    # the setup-as-built section (a third of the time) in a second process, from the start
+    # the setup-as-built section and the in-vitro scan over E with both solids (together
+    # about half of the computation) in a second process, from the start
     job_args = (base, settings.setup_pressure_drops_Pa, settings.setup_3d,
                 settings.large_deformation, settings.setup_shell3d)
-    pending = (_start_setup(job_args) if settings.setup_as_built and settings.parallel
-               else None)
+    scan_args = ((IN_VITRO, base, settings)
+                 if settings.large_deformation and settings.large_deformation_moduli_Pa
+                 else None)
+    pending = (_start(_second_section, (job_args if settings.setup_as_built else None,
+                                        scan_args), parts=True)
+               if settings.parallel and (settings.setup_as_built or scan_args) else None)
     runs: dict[str, CaseRun] = {}
     skipped: list[str] = []
     solids: list[SolidModelComparison] = []
@@ -104,7 +114,7 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
     limits = threadpool_limits(limits=1) if pending is not None else None
     try:
         cfg_b = config_from_dict(base)
-        runs["in-vitro, Bernoulli"] = run_case("in-vitro, Bernoulli", cfg_b, settings, say)
+        runs[IN_VITRO] = run_case(IN_VITRO, cfg_b, settings, say)
         optional = []
         if settings.rnsp:
             optional.append(("in-vitro, RNS/P", {**base, "fluid": {"model": "rnsp"}}))
@@ -115,11 +125,11 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
                 runs[label] = run_case(label, config_from_dict(data), settings, say)
             except AirwayFSIError as err:  # reported in the report, not hidden
                 skipped.append(f"{label}: failed ({type(err).__name__}: {err})")
-        base_run = runs.get("in-vitro, Bernoulli")
+        base_run = runs.get(IN_VITRO)
         sens = sensitivity(cfg_b, settings, say, built=base_run.case if base_run else None)
         if settings.large_deformation:
             try:
-                solids = solid_model_comparison(runs, settings, say)
+                solids = solid_model_comparison(runs, settings, say, moduli=pending is None)
             except AirwayFSIError as err:
                 skipped.append(f"linear against {settings.large_deformation_model} solid: failed "
                                f"({type(err).__name__}: {err})")
@@ -128,18 +138,68 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
                 apnea_runs = apnea(runs, settings, say)
             except AirwayFSIError as err:
                 skipped.append(f"closure and Pcrit: failed ({type(err).__name__}: {err})")
-        if settings.setup_as_built:
-            if pending is not None:
-                say("setup as built: waiting for the second process")
-                job = pending.result()
+        with atomic_directory(out, force=force) as tmp:
+            cases_figs: list[tuple[str, str]] | None = None
+            apnea_figs: list[tuple[str, str]] = []
+            setup_figs: list[tuple[str, str]] | None = None
+            if pending is not None:  # while the second process computes
+                say("figures of the paper's cases and of the collapse regime")
+                cases_figs = _figures(runs, sens, tmp)
+                apnea_figs = _apnea_figures(apnea_runs, tmp)
+                if settings.setup_as_built:
+                    say("setup as built: waiting for the second process")
+                    found: VariantsJob = pending.part()
+                    for at, msg in found.messages:
+                        say(f"{msg} (second process, from {at:.1f} s)")
+                    if found.result is None:
+                        skipped.append(f"the in-vitro setup as built: failed ({found.error})")
+                    else:
+                        try:
+                            setup = setup_summary(runs[IN_VITRO].case, found.result,
+                                                  progress=say)
+                        except AirwayFSIError as err:
+                            skipped.append("the in-vitro setup as built: failed "
+                                           f"({type(err).__name__}: {err})")
+                    setup_figs = _setup_figures(setup, runs[IN_VITRO], tmp)
+                say("waiting for the second process")
+                scan, began = pending.result()
                 pending = None
-                for at, msg in job.messages:
-                    say(f"{msg} (second process, from {at:.1f} s)")
-            else:
-                job = setup_job(*job_args, progress=say, solid=runs["in-vitro, Bernoulli"].case)
-            setup = job.result
-            if job.error:
-                skipped.append(f"the in-vitro setup as built: failed ({job.error})")
+                if scan is not None:
+                    say(f"{IN_VITRO}: both solids over E at Table 1 (second process, from "
+                        f"{began:.1f} s)")
+                    _insert_moduli(solids, scan, skipped, settings)
+            elif settings.setup_as_built:
+                job = setup_job(*job_args, progress=say, solid=runs[IN_VITRO].case)
+                setup = job.result
+                if job.error:
+                    skipped.append(f"the in-vitro setup as built: failed ({job.error})")
+            if limits is not None:
+                limits.restore_original_limits()
+                limits = None
+            recovery_rows: list[RecoveryRow] = []
+            if settings.recovery:
+                recovery_rows = recovery_comparison(base, settings.recovery_pressure_drops_Pa,
+                                                    say)
+            claims = check_claims(runs)
+            numbers = key_numbers(runs, sens, solids)
+            numbers["apnea"] = apnea_numbers(apnea_runs)
+            numbers["setup_as_built"] = setup_numbers(setup)
+            numbers["recovery"] = [r.__dict__ for r in recovery_rows]
+            say("writing the report")
+            if cases_figs is None:
+                cases_figs = _figures(runs, sens, tmp)
+                apnea_figs = _apnea_figures(apnea_runs, tmp)
+            if setup_figs is None:
+                setup_figs = _setup_figures(setup, runs[IN_VITRO], tmp)
+            figs = cases_figs + _solid_figures(solids, tmp) + apnea_figs + setup_figs
+            elapsed = time.perf_counter() - t_start
+            meta = {"run_time_s": elapsed, "versions": versions(), "skipped": skipped}
+            write_json(tmp / "numbers.json",
+                       {**numbers, "claims": [c.__dict__ for c in claims]})
+            md = markdown(runs, claims, sens, figs, meta, solids, apnea_runs,
+                          settings.apnea_downstream_Pa, setup, recovery_rows)
+            (tmp / "report.md").write_text(md, encoding="utf-8")
+            (tmp / "report.html").write_text(to_html(md, tmp, figs), encoding="utf-8")
     except BaseException:  # the second process ends with this one
         if pending is not None:
             pending.stop()
@@ -147,51 +207,82 @@ def reproduce(out: str | Path, settings: ReproduceSettings | None = None,
     finally:
         if limits is not None:
             limits.restore_original_limits()
-    recovery_rows: list[RecoveryRow] = []
-    if settings.recovery:
-        recovery_rows = recovery_comparison(base, settings.recovery_pressure_drops_Pa, say)
-    claims = check_claims(runs)
-    numbers = key_numbers(runs, sens, solids)
-    numbers["apnea"] = apnea_numbers(apnea_runs)
-    numbers["setup_as_built"] = setup_numbers(setup)
-    numbers["recovery"] = [r.__dict__ for r in recovery_rows]
-    say("writing the report")
-    with atomic_directory(out, force=force) as tmp:
-        figs = (_figures(runs, sens, tmp, solids) + _apnea_figures(apnea_runs, tmp)
-                + _setup_figures(setup, runs["in-vitro, Bernoulli"], tmp))
-        elapsed = time.perf_counter() - t_start
-        meta = {"run_time_s": elapsed, "versions": versions(), "skipped": skipped}
-        write_json(tmp / "numbers.json", {**numbers, "claims": [c.__dict__ for c in claims]})
-        md = markdown(runs, claims, sens, figs, meta, solids, apnea_runs,
-                      settings.apnea_downstream_Pa, setup, recovery_rows)
-        (tmp / "report.md").write_text(md, encoding="utf-8")
-        (tmp / "report.html").write_text(to_html(md, tmp, figs), encoding="utf-8")
     return {**numbers, "claims": claims, "skipped": skipped}
 
 
-class _SecondProcess:
-    """:func:`~.setup.setup_job` in a second process (:func:`_start_setup`); ``result()``
-    waits for it and re-raises what it raised; ``stop()`` ends it early."""
+def _second_section(setup_args: tuple[Any, ...] | None,
+                    scan_args: tuple[str, dict[str, Any], ReproduceSettings] | None,
+                    emit: Callable[[Any], None]) -> tuple[ModuliJob | None, float]:
+    """The second process's share: the setup section's variants
+    (:func:`~.setup.variants_job` of ``setup_args``), handed to ``emit`` as soon as they
+    are done (the first process computes the rest of that section), then the scan over E
+    (:func:`~.runs.moduli_job` of ``scan_args``); returns the scan's job (None if not asked
+    for) and the time (s) from this section's start at which it began."""
+    t0 = time.perf_counter()
+    if setup_args is not None:
+        emit(variants_job(*setup_args))
+    began = time.perf_counter() - t0
+    return (moduli_job(*scan_args) if scan_args is not None else None), began
 
-    def __init__(self, context: Any, args: tuple[Any, ...]) -> None:
+
+def _insert_moduli(solids: list[SolidModelComparison], job: ModuliJob, skipped: list[str],
+                   settings: ReproduceSettings) -> None:
+    """The scan over E where the one-process run puts it: after the in-vitro case's sweep."""
+    if job.result is None:
+        skipped.append(f"linear against {settings.large_deformation_model} solid over E: "
+                       f"failed ({job.error})")
+        return
+    at = next((i + 1 for i, c in enumerate(solids) if c.label == job.result.label), 0)
+    solids.insert(at, job.result)
+
+
+class _SecondProcess:
+    """``fn(*args)`` in a second process (:func:`_start`); with ``parts``, ``fn`` also gets
+    ``emit``, which sends a partial result that ``part()`` receives here, in order, while
+    ``fn`` goes on. ``result()`` waits for ``fn``'s return value (after the parts not
+    received); both re-raise what ``fn`` raised. ``stop()`` ends it early."""
+
+    def __init__(self, context: Any, fn: Callable[..., Any], args: tuple[Any, ...],
+                 parts: bool = False) -> None:
         self._conn, child = context.Pipe(duplex=False)
-        self._proc = context.Process(target=_run_setup, args=(child, args), daemon=True)
+        self._proc = context.Process(target=_run_second, args=(child, fn, args, parts),
+                                     daemon=True)
         self._proc.start()
         child.close()
+        self._done: tuple[Any] | None = None
 
-    def result(self) -> SetupJob:
+    def _receive(self) -> tuple[str, Any]:
         try:
             kind, payload = self._conn.recv()
         except EOFError:
-            self._proc.join()
-            raise RuntimeError("the setup-as-built process ended without a result (exit "
-                               f"code {self._proc.exitcode})") from None
-        finally:
             self._conn.close()
-        self._proc.join()
+            self._proc.join()
+            raise RuntimeError("the second process ended without a result (exit code "
+                               f"{self._proc.exitcode})") from None
         if kind == "raised":
+            self._conn.close()
+            self._proc.join()
             raise payload
+        return kind, payload
+
+    def part(self) -> Any:
+        """The next partial result (``None`` if ``fn`` returned without one)."""
+        if self._done is not None:
+            return None
+        kind, payload = self._receive()
+        if kind == "done":
+            self._done = (payload,)
+            return None
         return payload
+
+    def result(self) -> Any:
+        while self._done is None:
+            kind, payload = self._receive()
+            if kind == "done":
+                self._done = (payload,)
+        self._conn.close()
+        self._proc.join()
+        return self._done[0]
 
     def stop(self) -> None:
         if self._proc.is_alive():
@@ -200,10 +291,11 @@ class _SecondProcess:
         self._conn.close()
 
 
-def _run_setup(conn: Any, args: tuple[Any, ...]) -> None:
+def _run_second(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...], parts: bool) -> None:
     try:
         with threadpool_limits(limits=1):  # each of the two processes on one core
-            job = setup_job(*args)
+            extra = {"emit": lambda part: conn.send(("part", part))} if parts else {}
+            job = fn(*args, **extra)
         conn.send(("done", job))
     except BaseException as err:  # sent back to be raised in the caller
         conn.send(("raised", err))
@@ -211,19 +303,25 @@ def _run_setup(conn: Any, args: tuple[Any, ...]) -> None:
         conn.close()
 
 
-def _start_setup(args: tuple[Any, ...]) -> _SecondProcess | None:
-    """:func:`~.setup.setup_job` started in a second process, or None where that cannot help
-    or cannot be done (one CPU; a daemonic process, e.g. a Dask worker; a process that
-    cannot be started). Forked where the platform can (no re-import of the caller's
-    script), before this process computes anything."""
+def _start(fn: Callable[..., Any], args: tuple[Any, ...],
+           parts: bool = False) -> _SecondProcess | None:
+    """``fn(*args)`` started in a second process, or None where that cannot help or cannot
+    be done (one CPU; a daemonic process, e.g. a Dask worker; a process that cannot be
+    started). Forked where the platform can (no re-import of the caller's script), before
+    this process computes anything."""
     if (os.cpu_count() or 1) < 2 or multiprocessing.current_process().daemon:
         return None
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     try:
-        return _SecondProcess(context, args)
+        return _SecondProcess(context, fn, args, parts)
     except (OSError, RuntimeError):
         return None
+
+
+def _start_setup(args: tuple[Any, ...]) -> _SecondProcess | None:
+    """:func:`~.setup.setup_job` started in a second process (:func:`_start`)."""
+    return _start(setup_job, args)
 
 
 def _setup_figures(setup: SetupAsBuilt | None, bern: CaseRun,
@@ -287,11 +385,12 @@ def _apnea_figures(runs: list[ApneaRun], tmp: Path) -> list[tuple[str, str]]:
     return figs
 
 
-def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]], tmp: Path,
-             solids: list[SolidModelComparison]) -> list[tuple[str, str]]:
-    """Write every figure and the CSV behind it into ``tmp``; returns ``(file, caption)``."""
+def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]],
+             tmp: Path) -> list[tuple[str, str]]:
+    """Write the figures of the paper's cases and of the sensitivity panel, and the CSV
+    behind them, into ``tmp``; returns ``(file, caption)``."""
     figs: list[tuple[str, str]] = []
-    bern = runs["in-vitro, Bernoulli"]
+    bern = runs[IN_VITRO]
     state = bern.case.solid_state(bern.table1)
     umax = float(np.max(np.abs(state.displacement)))
     target = 0.1 * bern.config.geometry.radius_m / umax  # largest displacement → 0.1 R
@@ -341,6 +440,13 @@ def _figures(runs: dict[str, CaseRun], sens: list[dict[str, Any]], tmp: Path,
     write_csv(tmp / "sensitivity.csv", {k: [r[k] for r in sens] for k in sens[0]})
     plotting.save(plotting.sensitivity_figure(sens), tmp / "sensitivity.png")
     figs.append(("sensitivity.png", "Sensitivity of the in-vitro result to E, hc and c"))
+    return figs
+
+
+def _solid_figures(solids: list[SolidModelComparison], tmp: Path) -> list[tuple[str, str]]:
+    """The linear against the large-deformation solid: the figure and a CSV per comparison
+    in ``tmp``; returns ``(file, caption)``."""
+    figs: list[tuple[str, str]] = []
     if solids:
         for c in solids:
             slug = (c.label.replace(", ", "_").replace(" ", "-").replace("/", "").lower()

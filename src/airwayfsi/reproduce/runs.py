@@ -23,7 +23,7 @@ from ..coupling import (
     closing_upstream_pressure,
     solve_coupled,
 )
-from ..errors import CouplingError
+from ..errors import AirwayFSIError, CouplingError
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,9 @@ class ReproduceSettings:
         Include the soft palate (when the package has it).
     large_deformation : bool
         Run every Bernoulli case again with the large-deformation solid
-        ``large_deformation_model`` (same E, ν, mesh and Δp), and the in-vitro case at Table 1's
-        Δp over ``large_deformation_moduli_Pa`` with both solids.
+        ``large_deformation_model`` (same E, ν, mesh and Δp; coupled by IQN-ILS where the
+        case relaxes by Aitken or a constant factor), and the in-vitro case at Table 1's Δp
+        over ``large_deformation_moduli_Pa`` with both solids.
     parting_threshold : float
         Relative difference in narrowing at which the two solids are said to part (0.01: 1 %).
     apnea : bool
@@ -65,9 +66,9 @@ class ReproduceSettings:
         with recovery through the separated region at these pressure drops (Pa). Off by
         default: a swept recovery solve takes about a minute at 600 Pa.
     parallel : bool
-        Run the setup-as-built section in a second process while this one runs the rest
-        (where the machine has two or more CPUs and a process can be started; the same
-        numbers either way).
+        Run the setup-as-built section and the in-vitro scan over E with both solids in a
+        second process while this one runs the rest (where the machine has two or more CPUs
+        and a process can be started; the same numbers either way).
     """
 
     sweep_points: int = 13
@@ -309,10 +310,55 @@ def moduli_scan(cfg: Config, model: str, moduli: np.ndarray) -> tuple[np.ndarray
     return n, outcomes
 
 
+#: The relaxation strategies that the large-deformation sweeps replace by IQN-ILS.
+FIXED_POINT = ("aitken", "constant")
+
+
+def moduli_comparison(label: str, cfg: Config,
+                      settings: ReproduceSettings) -> SolidModelComparison:
+    """The case ``cfg`` (the in-vitro case) at its Δp over
+    ``settings.large_deformation_moduli_Pa`` with both solids (:func:`moduli_scan` each)."""
+    model = settings.large_deformation_model
+    moduli = np.asarray(settings.large_deformation_moduli_Pa, dtype=float)
+    n: dict[str, np.ndarray] = {}
+    outcomes: dict[str, list[str]] = {}
+    for m in ("linear", model):
+        n[m], outcomes[m] = moduli_scan(cfg, m, moduli)
+    return SolidModelComparison(
+        label, "youngs_modulus_Pa", model, moduli, n["linear"], n[model], outcomes["linear"],
+        outcomes[model], settings.parting_threshold,
+        {"pressure_drop_Pa": cfg.fluid.pressure_drop_Pa})
+
+
+@dataclass(frozen=True)
+class ModuliJob:
+    """What :func:`moduli_job` returns: the comparison (None if it failed), why it failed,
+    and the time (s) it took."""
+
+    result: SolidModelComparison | None
+    error: str
+    seconds: float
+
+
+def moduli_job(label: str, base: dict[str, Any], settings: ReproduceSettings) -> ModuliJob:
+    """:func:`moduli_comparison` of the case built from the configuration ``base`` (a dict,
+    so that the job can run in another process: it returns data only); an
+    :class:`~airwayfsi.errors.AirwayFSIError` is returned as ``error``."""
+    t0 = time.perf_counter()
+    try:
+        result = moduli_comparison(label, config_from_dict(base), settings)
+    except AirwayFSIError as err:
+        return ModuliJob(None, f"{type(err).__name__}: {err}", time.perf_counter() - t0)
+    return ModuliJob(result, "", time.perf_counter() - t0)
+
+
 def solid_model_comparison(runs: dict[str, CaseRun], settings: ReproduceSettings,
-                           progress: Callable[[str], None]) -> list[SolidModelComparison]:
-    """Every Bernoulli case's Δp sweep again with the large-deformation solid, and the in-vitro
-    case at Table 1's Δp over ``settings.large_deformation_moduli_Pa`` with both solids."""
+                           progress: Callable[[str], None],
+                           moduli: bool = True) -> list[SolidModelComparison]:
+    """Every Bernoulli case's Δp sweep again with the large-deformation solid, and (with
+    ``moduli``) the in-vitro case at Table 1's Δp over ``settings.large_deformation_moduli_Pa``
+    with both solids, after that case's sweep (:func:`moduli_comparison`; without
+    ``moduli`` the caller computes it, e.g. in a second process, and puts it there)."""
     model = settings.large_deformation_model
     out: list[SolidModelComparison] = []
     for label, run in runs.items():
@@ -321,6 +367,10 @@ def solid_model_comparison(runs: dict[str, CaseRun], settings: ReproduceSettings
         progress(f"{label}: sweep with the {model} solid")
         data = run.config.model_dump()
         data["material"]["model"] = model
+        if data["coupling"]["strategy"] in FIXED_POINT:
+            # the same steady states (to the coupling tolerance) in fewer solid solves: the
+            # palate's sweep 72 iterations against Aitken's 119 (benchmarks/RESULTS.md §12)
+            data["coupling"]["strategy"] = "iqn-ils"
         large = build_case(config_from_dict(data)).sweep(run.sweep.column("pressure_drop_Pa"))
         out.append(SolidModelComparison(
             label, "pressure_drop_Pa", model, run.sweep.column("pressure_drop_Pa"),
@@ -329,18 +379,10 @@ def solid_model_comparison(runs: dict[str, CaseRun], settings: ReproduceSettings
             [p.outcome for p in run.sweep.points], [p.outcome for p in large.points],
             settings.parting_threshold,
             {"youngs_modulus_Pa": run.config.material.youngs_modulus_Pa}))
-        if run.config.case != "invitro" or not settings.large_deformation_moduli_Pa:
+        if not moduli or run.config.case != "invitro" or not settings.large_deformation_moduli_Pa:
             continue
         progress(f"{label}: both solids over E at Table 1")
-        moduli = np.asarray(settings.large_deformation_moduli_Pa, dtype=float)
-        n: dict[str, np.ndarray] = {}
-        outcomes: dict[str, list[str]] = {}
-        for m in ("linear", model):
-            n[m], outcomes[m] = moduli_scan(run.config, m, moduli)
-        out.append(SolidModelComparison(
-            label, "youngs_modulus_Pa", model, moduli, n["linear"], n[model],
-            outcomes["linear"], outcomes[model], settings.parting_threshold,
-            {"pressure_drop_Pa": run.config.fluid.pressure_drop_Pa}))
+        out.append(moduli_comparison(label, run.config, settings))
     return out
 
 

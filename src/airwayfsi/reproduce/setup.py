@@ -210,7 +210,31 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
     """The comparison of the module docstring; ``solid`` is the paper's in-vitro case (its
     modulus E0 and mesh), ``pressure_drops_Pa`` increasing and containing ``match_Pa``;
     ``mesh`` overrides the 3D tube's cross-section mesh (a quick run); ``include_shell3d``
-    adds the 0.3 mm latex tube around its water core in 3D (about 12 s more)."""
+    adds the 0.3 mm latex tube around its water core in 3D (about 12 s more).
+    :func:`setup_variants` then :func:`setup_summary`."""
+    found = setup_variants(solid, pressure_drops_Pa, match_Pa, include_3d, mesh, progress,
+                           include_large, include_shell3d)
+    return setup_summary(solid, found, match_Pa, pre_pressures_Pa, progress)
+
+
+@dataclass(frozen=True)
+class SetupVariants:
+    """What :func:`setup_variants` computes: every variant (the solid cylinder first, then
+    the shells and the 3D tubes), the large-deformation thin shell among them (None if not
+    run), and the increasing pressure drops (Pa)."""
+
+    variants: list[SetupVariant]
+    large: SetupVariant | None
+    pressure_drops_Pa: list[float]
+
+
+def setup_variants(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: float = 5.0,
+                   include_3d: bool = True, mesh: dict[str, float] | None = None,
+                   progress: Callable[[str], None] = lambda _m: None,
+                   include_large: bool = True,
+                   include_shell3d: bool = False) -> SetupVariants:
+    """Every model of the tube over the pressure drops (the arguments of
+    :func:`setup_as_built`)."""
     dps = sorted(float(p) for p in pressure_drops_Pa)
     if match_Pa not in dps:
         raise ValueError(f"match_Pa = {match_Pa:g} Pa must be one of the pressure drops")
@@ -247,6 +271,16 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
         progress(f"setup as built: {label}")
         variants.append(_variant(label, _builder({"case": "invitro-3d",
                                                   "tube3d": {"body": "shell"}}), dps))
+    return SetupVariants(variants, large, dps)
+
+
+def setup_summary(solid: Case, found: SetupVariants, match_Pa: float = 5.0,
+                  pre_pressures_Pa: Sequence[float] = (0.0, 10.0),
+                  progress: Callable[[str], None] = lambda _m: None) -> SetupAsBuilt:
+    """The effective moduli and the pre-pressure pairs of :func:`setup_as_built` from its
+    variants ``found`` (``solid`` the paper's in-vitro case)."""
+    variants, large, dps = found.variants, found.large, found.pressure_drops_Pa
+    e0 = solid.config.material.youngs_modulus_Pa
     thin = variants[1]
     closing = [dp for dp, o in zip(dps, thin.outcomes, strict=True) if o != "converged"]
     target = thin.at(match_Pa)
@@ -266,6 +300,37 @@ def setup_as_built(solid: Case, pressure_drops_Pa: Sequence[float], match_Pa: fl
     return SetupAsBuilt(variants, float(match_Pa), e_eff, pre,
                         float(closing[0]) if closing else None, float(e0), large, large_pre,
                         large_e)
+
+
+@dataclass(frozen=True)
+class VariantsJob:
+    """What :func:`variants_job` returns: the variants (None if they failed), why they
+    failed, and the progress messages with the time (s) from the job's start."""
+
+    result: SetupVariants | None
+    error: str
+    messages: list[tuple[float, str]]
+
+
+def variants_job(base: dict[str, Any], pressure_drops_Pa: Sequence[float], include_3d: bool,
+                 include_large: bool, include_shell3d: bool = False) -> VariantsJob:
+    """:func:`setup_variants` of the paper's in-vitro case built from the configuration
+    ``base`` (a dict: the job runs in another process and returns data only); an
+    :class:`~airwayfsi.errors.AirwayFSIError` is returned as ``error``. The rest of the
+    section (:func:`setup_summary`) is then computed where the result arrives."""
+    t0 = time.perf_counter()
+    messages: list[tuple[float, str]] = []
+
+    def note(msg: str) -> None:
+        messages.append((time.perf_counter() - t0, msg))
+
+    try:
+        found = setup_variants(build_case(config_from_dict(base)), pressure_drops_Pa,
+                               include_3d=include_3d, progress=note,
+                               include_large=include_large, include_shell3d=include_shell3d)
+    except AirwayFSIError as err:
+        return VariantsJob(None, f"{type(err).__name__}: {err}", messages)
+    return VariantsJob(found, "", messages)
 
 
 @dataclass(frozen=True)

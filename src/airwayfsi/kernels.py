@@ -1,13 +1,15 @@
-"""The RNS/P numba kernels compiled ahead of their first use, into numba's on-disk cache.
+"""The numba kernels compiled ahead of their first use, into numba's on-disk cache.
 
-The march kernel (:mod:`._numba`) and its tangent (:mod:`._numba_tangent`) are compiled for one
-explicit signature each when their module is first imported, and the machine code is cached on
-disk (``cache=True``: in ``__pycache__`` next to the source, else in numba's user-wide cache
-directory or ``NUMBA_CACHE_DIR``). Compiling both takes about 3 s; loading them from the cache
-about 0.3 s. :func:`compile_kernels` does the compilation once, at installation (``make
-install`` calls ``airwayfsi compile``), so that the first RNS/P solve of a fresh clone loads the
-kernels instead of compiling them. Where no cache location is writable each process compiles
-its kernels again on first use (nothing else changes).
+The RNS/P march (:mod:`airwayfsi.fluid.rnsp._numba`), its tangent
+(:mod:`airwayfsi.fluid.rnsp._numba_tangent`) and the nearest-segment search of the
+exact-geometry walls (:mod:`airwayfsi.geometry._numba_polygon`) are compiled for one explicit
+signature each when their module is first imported, and the machine code is cached on disk
+(``cache=True``: in ``__pycache__`` next to the source, else in numba's user-wide cache
+directory or ``NUMBA_CACHE_DIR``). Compiling them takes seconds; loading them from the cache a
+fraction of a second. :func:`compile_kernels` does the compilation once, at installation
+(``make install`` calls ``airwayfsi compile``), so that the first use in a fresh clone loads
+the kernels instead of compiling them. Where no cache location is writable each process
+compiles its kernels again on first use (nothing else changes).
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ from dataclasses import dataclass
 
 __all__ = ["KERNELS", "KernelStatus", "compile_kernels"]
 
-#: The compiled kernels: (module of this package, dispatcher's name in it).
-KERNELS = (("_numba", "march"), ("_numba_tangent", "tangent"))
+#: The compiled kernels: (module, dispatcher's name in it).
+KERNELS = (("airwayfsi.fluid.rnsp._numba", "march"),
+           ("airwayfsi.fluid.rnsp._numba_tangent", "tangent"),
+           ("airwayfsi.geometry._numba_polygon", "nearest"))
 
 
 @dataclass(frozen=True)
@@ -29,7 +33,7 @@ class KernelStatus:
     Attributes
     ----------
     name : str
-        ``module.function`` within :mod:`airwayfsi.fluid.rnsp`.
+        ``module.function``.
     seconds : float
         Time (s) to import its module in this call: the compilation or the cache load (0 when
         the module was already imported).
@@ -51,7 +55,7 @@ def compile_kernels() -> list[KernelStatus]:
     out = []
     for module, attr in KERNELS:
         t0 = time.perf_counter()
-        mod = importlib.import_module(f"{__package__}.{module}")
+        mod = importlib.import_module(module)
         seconds = time.perf_counter() - t0
         stats = getattr(mod, attr).stats
         out.append(KernelStatus(f"{module}.{attr}", seconds, str(stats.cache_path or ""),

@@ -14,6 +14,12 @@ MODEL_LABELS = {"bernoulli": "Bernoulli", "rnsp": "RNS/P", "navier-stokes": "Nav
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 130) -> None:
-    """Write a PNG and release the figure."""
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    """Write a PNG and release the figure: cropped to its content (``bbox_inches="tight"``,
+    a second draw) unless a layout engine lays it out as it is drawn (the multi-panel
+    figures: ``fig.set_layout_engine("tight")`` lays it out within the one draw that
+    writes it, where ``tight_layout()`` and the crop would draw it three times)."""
+    if fig.get_layout_engine() is None:
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    else:
+        fig.savefig(path, dpi=dpi)
     plt.close(fig)

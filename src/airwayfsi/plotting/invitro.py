@@ -69,5 +69,5 @@ def setup_variants_figure(labels: list[str], pressure_drops_Pa: list[FloatArray]
     ax.set_title("The in-vitro tube as built: solid, shell, 3D")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # laid out as it is drawn: one draw, not three
     return fig

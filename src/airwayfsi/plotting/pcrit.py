@@ -93,5 +93,5 @@ def pcrit_sensitivity_figure(labels: list[str], pcrit_Pa: np.ndarray, base_Pa: f
     ax.set_xlabel(f"Pcrit − {base_Pa:.4g} Pa (Pa); > 0: more collapsible")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, axis="x")
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # laid out as it is drawn: one draw, not three
     return fig

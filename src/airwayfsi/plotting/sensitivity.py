@@ -34,5 +34,5 @@ def sensitivity_figure(rows: list[dict[str, Any]]) -> Figure:
         for a in axes[:, j]:
             a.grid(alpha=0.3)
     fig.suptitle("In-vitro sensitivity at Δp = 600 Pa (one parameter varied at a time)")
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # laid out as it is drawn: one draw, not three
     return fig

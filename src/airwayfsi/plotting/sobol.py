@@ -41,5 +41,5 @@ def sobol_figure(indices: Mapping[str, Mapping[str, Any]],
     level = next(iter(indices.values())).get("conf_level")
     fig.suptitle(title + (f" (error bars: {100 * level:g} % confidence)" if level else ""),
                  fontsize=10)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # laid out as it is drawn: one draw, not three
     return fig

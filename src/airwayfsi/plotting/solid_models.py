@@ -47,5 +47,5 @@ def solid_model_figure(panels: Sequence[dict[str, Any]]) -> Figure:
         top.legend(fontsize=8)
         for ax in (top, bottom):
             ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # laid out as it is drawn: one draw, not three
     return fig

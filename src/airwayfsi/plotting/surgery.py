@@ -59,7 +59,7 @@ def surgery_shapes_figure(shapes: Sequence[OperatedShape], pressure_drop_Pa: flo
     ax.set_title(f"velum at rest (dashed) and at Δp = {pressure_drop_Pa:g} Pa (solid); "
                  "thick: pharyngeal wall", fontsize=9)
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # laid out as it is drawn: one draw, not three
     return fig
 
 
@@ -77,5 +77,5 @@ def surgery_flow_figure(curves: Sequence[tuple[str, FloatArray, FloatArray]],
     ax.set_ylabel("flow rate φ (L/s)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # laid out as it is drawn: one draw, not three
     return fig

@@ -1,16 +1,16 @@
 """`airwayfsi reproduce` as on a fresh clone, stage by stage: wall and CPU time of each stage.
 
 Run:  .venv/bin/python benchmarks/bench_reproduce.py [--repeats 1] [--blas-threads N]
-      [--cold-numba]
+      [--cold-numba] [--no-parallel]
 
 Each repeat runs the whole default reproduction in a fresh Python process with an empty
 operator cache (a new ``AIRWAYFSI_CACHE_DIR``) and a new numba cache (``NUMBA_CACHE_DIR``)
 filled only by ``airwayfsi compile`` in a process before (untimed), the state of a fresh clone
 after ``make install``; ``--cold-numba`` leaves the numba cache empty (the kernels are
-compiled during the run, as before installation compiled them). It prints the wall and CPU
-time (s) of every stage (the time from one progress message of
-:func:`airwayfsi.reproduce.reproduce` to the next, the import first, the report last), their
-medians over the repeats, and the load average before and after.
+compiled during the run, as before installation compiled them); ``--no-parallel`` runs it in
+one process. It prints the wall and CPU time (s) of every stage (the time from one progress
+message of :func:`airwayfsi.reproduce.reproduce` to the next, the import first, the report
+last), their medians over the repeats, and the load average before and after.
 ``--blas-threads`` sets ``OPENBLAS_NUM_THREADS`` in the child (default: unset, the
 environment's).
 """
@@ -35,14 +35,16 @@ def progress(msg):
     t, c = time.perf_counter(), time.process_time()
     rows.append((last[2], t - last[0], c - last[1]))
     last[:] = [t, c, msg]
-from airwayfsi.reproduce import reproduce
-reproduce(sys.argv[1], progress=progress, force=True)
+from airwayfsi.reproduce import ReproduceSettings, reproduce
+reproduce(sys.argv[1], ReproduceSettings(parallel=sys.argv[2] == "1"), progress=progress,
+          force=True)
 progress("end")  # closes the last stage, the report
 json.dump(rows, sys.stdout)
 """
 
 
-def run_once(blas_threads: int | None, cold_numba: bool) -> list[tuple[str, float, float]]:
+def run_once(blas_threads: int | None, cold_numba: bool,
+             parallel: bool = True) -> list[tuple[str, float, float]]:
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, AIRWAYFSI_CACHE_DIR=str(Path(tmp) / "operators"),
                    NUMBA_CACHE_DIR=str(Path(tmp) / "numba"))
@@ -51,7 +53,8 @@ def run_once(blas_threads: int | None, cold_numba: bool) -> list[tuple[str, floa
         if not cold_numba:  # what `make install` does
             subprocess.run([sys.executable, "-m", "airwayfsi", "compile"], env=env, check=True,
                            capture_output=True)
-        out = subprocess.run([sys.executable, "-c", CHILD, str(Path(tmp) / "out")], env=env,
+        out = subprocess.run([sys.executable, "-c", CHILD, str(Path(tmp) / "out"),
+                              "1" if parallel else "0"], env=env,
                              check=True, capture_output=True, text=True).stdout
     return [(str(a), float(b), float(c)) for a, b, c in json.loads(out.splitlines()[-1])]
 
@@ -60,11 +63,13 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--blas-threads", type=int, default=None)
+    ap.add_argument("--no-parallel", action="store_true",
+                    help="one process (ReproduceSettings.parallel = False)")
     ap.add_argument("--cold-numba", action="store_true",
                     help="no `airwayfsi compile` before the run: the kernels compile in it")
     args = ap.parse_args()
     load0 = os.getloadavg()[0]
-    runs = [run_once(args.blas_threads, args.cold_numba)
+    runs = [run_once(args.blas_threads, args.cold_numba, not args.no_parallel)
             for _ in range(max(1, args.repeats))]
     load1 = os.getloadavg()[0]
     print(f"load average {load0:.1f} before, {load1:.1f} after; {len(runs)} run(s), "

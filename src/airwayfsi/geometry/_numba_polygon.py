@@ -6,9 +6,9 @@ squared distance to every segment ``a_j + t·ab_j`` (``t`` clipped to [0, 1]), t
 segment within round-off (1e-12 relative) of the smallest. A segment whose bounding box is
 farther than the best distance so far (by more than 1e-9 relative, far above round-off) cannot
 be that segment and is passed over; the search for each point starts from the last point's
-segment. A coupled solve on an exact-geometry
-wall asks this of ~150 stations and a ~120-segment wall thousands of times (the collapse
-searches of the reproduction: 6,800 times).
+segment. A coupled solve on an exact-geometry wall asks this of ~150 stations and a
+~120-segment wall thousands of times (the collapse searches of the reproduction: 6,800
+times).
 
 Private; compiled for one explicit signature on first import and cached on disk like the RNS/P
 kernels (:mod:`airwayfsi.kernels`).

@@ -91,8 +91,9 @@ def points_in_polygon(x: FloatArray, polygon: FloatArray) -> np.ndarray:
 PAIRWISE_LIMIT = 1_000_000
 
 #: The pairwise search's implementation: ``"numba"`` (:mod:`._numba_polygon`, one point at a
-#: time: 13 µs against NumPy's 90 µs for 150 points and 120 segments) or ``"numpy"`` (the
-#: reference the tests compare it with; the same segments).
+#: time: 35 µs against NumPy's 100–110 µs for 150 stations and 120 segments, measured once,
+#: benchmarks/RESULTS.md §12) or ``"numpy"`` (the reference the tests compare it with; the
+#: same segments).
 PAIRWISE_BACKEND = "numba"
 
 

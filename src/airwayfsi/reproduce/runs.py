@@ -332,24 +332,21 @@ def moduli_comparison(label: str, cfg: Config,
 
 @dataclass(frozen=True)
 class ModuliJob:
-    """What :func:`moduli_job` returns: the comparison (None if it failed), why it failed,
-    and the time (s) it took."""
+    """What :func:`moduli_job` returns: the comparison (None if it failed) and why it
+    failed."""
 
     result: SolidModelComparison | None
     error: str
-    seconds: float
 
 
 def moduli_job(label: str, base: dict[str, Any], settings: ReproduceSettings) -> ModuliJob:
     """:func:`moduli_comparison` of the case built from the configuration ``base`` (a dict,
     so that the job can run in another process: it returns data only); an
     :class:`~airwayfsi.errors.AirwayFSIError` is returned as ``error``."""
-    t0 = time.perf_counter()
     try:
-        result = moduli_comparison(label, config_from_dict(base), settings)
+        return ModuliJob(moduli_comparison(label, config_from_dict(base), settings), "")
     except AirwayFSIError as err:
-        return ModuliJob(None, f"{type(err).__name__}: {err}", time.perf_counter() - t0)
-    return ModuliJob(result, "", time.perf_counter() - t0)
+        return ModuliJob(None, f"{type(err).__name__}: {err}")
 
 
 def solid_model_comparison(runs: dict[str, CaseRun], settings: ReproduceSettings,

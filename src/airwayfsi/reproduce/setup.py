@@ -30,7 +30,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from scipy.optimize import brentq
@@ -312,25 +312,38 @@ class VariantsJob:
     messages: list[tuple[float, str]]
 
 
+_T = TypeVar("_T")
+
+
+def _noted(work: Callable[[Callable[[str], None]], _T],
+           progress: Callable[[str], None] | None = None
+           ) -> tuple[_T | None, str, list[tuple[float, str]]]:
+    """``work(note)`` with its progress messages timed from the start (and passed on to
+    ``progress`` as they come): ``(result, "", messages)``, or ``(None, why, messages)`` for
+    an :class:`~airwayfsi.errors.AirwayFSIError` (the jobs of another process return data)."""
+    t0 = time.perf_counter()
+    messages: list[tuple[float, str]] = []
+
+    def note(msg: str) -> None:
+        messages.append((time.perf_counter() - t0, msg))
+        if progress is not None:
+            progress(msg)
+
+    try:
+        return work(note), "", messages
+    except AirwayFSIError as err:
+        return None, f"{type(err).__name__}: {err}", messages
+
+
 def variants_job(base: dict[str, Any], pressure_drops_Pa: Sequence[float], include_3d: bool,
                  include_large: bool, include_shell3d: bool = False) -> VariantsJob:
     """:func:`setup_variants` of the paper's in-vitro case built from the configuration
     ``base`` (a dict: the job runs in another process and returns data only); an
     :class:`~airwayfsi.errors.AirwayFSIError` is returned as ``error``. The rest of the
     section (:func:`setup_summary`) is then computed where the result arrives."""
-    t0 = time.perf_counter()
-    messages: list[tuple[float, str]] = []
-
-    def note(msg: str) -> None:
-        messages.append((time.perf_counter() - t0, msg))
-
-    try:
-        found = setup_variants(build_case(config_from_dict(base)), pressure_drops_Pa,
-                               include_3d=include_3d, progress=note,
-                               include_large=include_large, include_shell3d=include_shell3d)
-    except AirwayFSIError as err:
-        return VariantsJob(None, f"{type(err).__name__}: {err}", messages)
-    return VariantsJob(found, "", messages)
+    return VariantsJob(*_noted(lambda note: setup_variants(
+        build_case(config_from_dict(base)), pressure_drops_Pa, include_3d=include_3d,
+        progress=note, include_large=include_large, include_shell3d=include_shell3d)))
 
 
 @dataclass(frozen=True)
@@ -351,19 +364,7 @@ def setup_job(base: dict[str, Any], pressure_drops_Pa: Sequence[float], include_
     configuration ``base`` (a dict, so that the job can run in another process: it returns
     data only); an :class:`~airwayfsi.errors.AirwayFSIError` is returned as ``error``.
     ``progress`` gets each message as it comes (in this process)."""
-    t0 = time.perf_counter()
-    messages: list[tuple[float, str]] = []
-
-    def note(msg: str) -> None:
-        messages.append((time.perf_counter() - t0, msg))
-        if progress is not None:
-            progress(msg)
-
-    try:
-        if solid is None:
-            solid = build_case(config_from_dict(base))
-        result = setup_as_built(solid, pressure_drops_Pa, include_3d=include_3d, progress=note,
-                                include_large=include_large, include_shell3d=include_shell3d)
-    except AirwayFSIError as err:
-        return SetupJob(None, f"{type(err).__name__}: {err}", messages)
-    return SetupJob(result, "", messages)
+    return SetupJob(*_noted(lambda note: setup_as_built(
+        solid if solid is not None else build_case(config_from_dict(base)), pressure_drops_Pa,
+        include_3d=include_3d, progress=note, include_large=include_large,
+        include_shell3d=include_shell3d), progress))

@@ -23,9 +23,10 @@ replaced by the secant through the last two trials where that is reliable (their
 difference far above the inner solves' noise, within a factor 2 of the kept slope). Each
 solve's first trial is the last pressure corrected to first order for the change of the other
 loads (one back-substitution with the solid's last factorised tangent): on the thin ring's
-nine-Δp sweep the solid solves per coupling iteration fall from 3.7 to 2.4. The constraint
-then holds to ``area_rtol`` of the sealed area, on the deformed geometry (the linear cavity
-holds the linearised area change ``gᵀu``).
+nine-Δp sweep the solid solves per coupling iteration fall from 3.7 to 2.4 (asserted ≤ 2.5
+in ``tests/test_invitro_shell_large.py``). The constraint then holds to ``area_rtol`` of
+the sealed area, on the deformed geometry (the linear cavity holds the linearised area
+change ``gᵀu``).
 
 **Pre-pressure.** The fluid is sealed at ``pre_pressure_Pa`` (``p₀``): the solid is first
 inflated freely by ``p₀`` on the cavity (:attr:`HyperelasticCavity.sealed`), and ``A_s`` is that
